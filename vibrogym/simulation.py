@@ -175,12 +175,14 @@ class Simulation:
         return float(mechanical_energy(self.world.state, self.world.diag, self.world.prm))
 
     def solver_stats(self) -> dict:
-        """Contact-solve and broad-phase counters since the start."""
+        """Contact-solve and broad-phase counters since the start (``max_overlap_ratio``: largest
+        overlap / minor semi-axis seen)."""
         d, i = self.world.diag, self.world.istate
         solves = max(d[L.D_SOLVES], 1.0)
         return {"solves": int(d[L.D_SOLVES]), "mean_iterations": float(d[L.D_ITER_SUM] / solves),
                 "max_iterations": int(d[L.D_ITER_MAX]), "fallbacks": int(d[L.D_FALLBACKS]),
                 "unconverged": int(d[L.D_UNCONVERGED]), "rebuilds": int(i[L.I_NREBUILD]),
+                "max_overlap_ratio": float(d[L.D_MAX_OVERLAP]),
                 "pairs": int(i[L.I_NPAIR]), "contacts": int(i[L.I_NCONTACT]),
                 "mean_contacts": float(d[L.D_CONTACT_SUM] / max(d[L.D_FORCE_EVALS], 1.0)),
                 "steps": int(i[L.I_STEP])}

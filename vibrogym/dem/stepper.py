@@ -16,7 +16,7 @@ One step (dt from ``prm[K_DT]``):
   3. boundaries: periodic wrap, discharge over an open end, re-feed;
   4. new forces at the new positions with the half-step velocities;
   5. second half kick; work done by the vessel into the energy ledger;
-  6. every ``cfg[C_GUARD_EVERY]`` steps: energy balance check.
+  6. every ``cfg[C_GUARD_EVERY]`` steps and at the end of the call: energy balance check.
 A failure (non-finite or runaway state, excessive overlap, energy created
 without a source) stops the call with ``istate[I_ERR]`` set; the Python layer
 turns it into ``SimulationUnstable``.
@@ -92,6 +92,7 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
     gx = prm[K_GX]
     gy = prm[K_GY]
     limit = prm[K_OVERLAP_LIMIT]
+    max_ratio = diag[D_MAX_OVERLAP]
     length = prm[K_TROUGH_LENGTH]
     right = cfg[C_RIGHT_END]
     periodic = right == RIGHT_PERIODIC
@@ -142,6 +143,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
             tq += ctq
             power += pw
             elastic += e_el
+            if ovl > max_ratio * b_i:
+                max_ratio = ovl / b_i
             if ovl > limit * b_i:
                 istate[I_ERR] = ERR_OVERLAP
                 istate[I_ERR_PARTICLE] = i
@@ -214,6 +217,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         state[P_NCONTACT, i] += 1.0
         state[P_NCONTACT, j] += 1.0
         b_min = min(b_i, b_j)
+        if overlap > max_ratio * b_min:
+            max_ratio = overlap / b_min
         if overlap > limit * b_min:
             istate[I_ERR] = ERR_OVERLAP
             istate[I_ERR_PARTICLE] = i
@@ -257,6 +262,7 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         tqs[j] -= bx * fy - by * fx
     istate[I_NCONTACT] = contacts
     diag[D_CONTACT_SUM] += contacts
+    diag[D_MAX_OVERLAP] = max_ratio
     diag[D_FORCE_EVALS] += 1.0
     diag[D_E_ELASTIC] = elastic
     diag[D_ITER_SUM] += iter_sum
@@ -460,7 +466,9 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
         istate[I_STEP] += 1
         if istate[I_ERR] != 0:
             return step + 1
-        if guard_every > 0 and istate[I_STEP] % guard_every == 0:
+        # energy balance every guard_every steps and at the end of every call, so a short
+        # call (a few steps of a fast impact) cannot return an energy gain unchecked
+        if guard_every > 0 and (istate[I_STEP] % guard_every == 0 or step == n_steps - 1):
             excess = (mechanical_energy(state, diag, prm) - diag[D_E_START] - diag[D_WORK_IN]
                       + diag[D_E_REMOVED])
             if excess > diag[D_E_TOL] + 1e-2 * diag[D_WORK_ABS]:
