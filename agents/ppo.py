@@ -2,13 +2,21 @@
 
     python agents/ppo.py train --total-timesteps 100000 --num-envs 8 --out agents/models/ppo
     python agents/ppo.py evaluate --out agents/models/ppo --episodes 5
+    python agents/ppo.py train --seeds 0,1,2,3 --workers 2 --out runs/ppo   # one job per seed
+    python agents/ppo.py train --seeds 0:15 --address tcp://scheduler:8786 --out runs/ppo
 
 Every field of :class:`PPOArgs` is a CLI flag.  Training runs on
 ``gymnasium.make_vec(env_id, num_envs, autoreset_mode="same_step")`` through
 :class:`vibrogym.sb3_adapter.SB3VecEnv` (one batched DEM call per step for all
 envs), with VecNormalize of observations and rewards as the YAML says, on the CPU
 with ``torch.set_num_threads(1)``; checkpoints and the final model are saved
-together with the VecNormalize statistics.  Needs the ``rl`` extra.
+together with the VecNormalize statistics; ``monitor.csv`` (SB3 VecMonitor: episode
+reward, length, wall time) is the learning curve.  Needs the ``rl`` extra.
+
+Scale-out: ``--seeds`` (a list or FIRST:LAST) trains one job per seed, into
+``OUT/seed_<k>``, on the distributed engine of ``vibrogym sweep`` (a local Dask
+cluster of ``--workers`` single-thread processes, or the scheduler at ``--address``):
+a user who outgrows one machine changes one flag.
 """
 from __future__ import annotations
 
@@ -35,7 +43,7 @@ class PPOArgs:
     seed: int = 0
     hyperparams: str = str(HERE / "hyperparams" / "ppo.yml")
     out: str = str(HERE / "models" / "ppo_setpoint")      # model dir: model.zip, vecnormalize.pkl
-    stiffness_scale: float = 100.0                        # env kwarg: contacts softened (speed)
+    fidelity: str = "fast"                                # env kwarg: fidelity preset
     n_particles: int = 0                                  # env kwarg; 0 = the env's default
     control_interval: float = 0.05                        # env kwarg (s)
     checkpoint_every: int = 0                             # env-steps between checkpoints; 0 = none
@@ -43,9 +51,12 @@ class PPOArgs:
     episodes: int = 5                                     # evaluate: episodes
     progress: bool = True
     env_kwargs: dict = field(default_factory=dict)        # extra env kwargs (JSON on the CLI)
+    seeds: str = ""                                       # train: one job per seed (0,1 or 0:7)
+    workers: int = 0                                      # local Dask workers for --seeds (0 = all cores)
+    address: str = ""                                     # Dask scheduler for --seeds
 
     def env_config(self) -> dict:
-        kw = dict(stiffness_scale=self.stiffness_scale, control_interval=self.control_interval)
+        kw = dict(fidelity=self.fidelity, control_interval=self.control_interval)
         if self.n_particles:
             kw["n_particles"] = self.n_particles
         kw.update(self.env_kwargs)
@@ -101,11 +112,11 @@ def train(args: PPOArgs) -> dict:
     hp = load_hyperparams(args.hyperparams, args.env_id)
     norm = hp.pop("normalize", None)
     policy = hp.pop("policy", "MlpPolicy")
-    venv = VecMonitor(_vec_env(args))
-    if norm:
-        venv = VecNormalize(venv, gamma=hp.get("gamma", 0.99), **norm)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    venv = VecMonitor(_vec_env(args), filename=str(out / "monitor.csv"))
+    if norm:
+        venv = VecNormalize(venv, gamma=hp.get("gamma", 0.99), **norm)
     model = PPO(policy, venv, seed=args.seed, verbose=0, device="cpu",
                 tensorboard_log=args.tensorboard or None, **hp)
     callbacks = []
@@ -170,9 +181,37 @@ def evaluate(args: PPOArgs) -> dict:
             "tracking_error_std": float(np.nanstd(errors))}
 
 
+def _train_job(args: PPOArgs) -> dict:
+    """One training job on a Dask worker (numba kept to the worker's one thread)."""
+    from vibrogym.sweep import _limit_numba_threads
+    _limit_numba_threads()
+    return train(args)
+
+
+def train_many(args: PPOArgs) -> list[dict]:
+    """One training job per seed of ``args.seeds``, into ``OUT/seed_<k>``, on a local Dask
+    cluster (``workers``) or the scheduler at ``address``."""
+    from vibrogym.sweep import _connect, default_workers, parse_seeds
+    seeds = parse_seeds(args.seeds)
+    jobs = [dataclasses.replace(args, seed=k, seeds="", progress=False,
+                                out=str(Path(args.out) / f"seed_{k}")) for k in seeds]
+    n = min(len(jobs), args.workers or default_workers())
+    client, cluster = _connect(n, args.address or None)
+    try:
+        futures = client.map(_train_job, jobs, pure=False)
+        return [f.result() for f in futures]
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
-    result = train(args) if args.command == "train" else evaluate(args)
+    if args.command == "train":
+        result = train_many(args) if args.seeds else train(args)
+    else:
+        result = evaluate(args)
     print(json.dumps(result, indent=1))
     return 0
 

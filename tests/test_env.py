@@ -181,7 +181,7 @@ def test_drive_limits_scale_the_amplitude_and_are_reported():
     (dict(control_interval=-0.1), "control_interval"),
     (dict(control_interval=1e-7), "control_interval"),
     (dict(task="fly"), "task"),
-    (dict(fidelity="fast"), "fidelity"),
+    (dict(fidelity="nope"), "fidelity"),
     (dict(flat_ratio=1.5), "flat_ratio"),
     (dict(n_particles=0), "n_particles"),
     (dict(stiffness_scale=0.0), "stiffness_scale"),
@@ -274,11 +274,14 @@ def test_throughput_task_counts_discharged_mass():
     uw = env.unwrapped
     assert uw.sim.scene.right_end == "recirculate"
     m = uw.sim.scene.particle_mass
-    total = 0
+    total, t_prev = 0, uw.sim.time
     for _ in range(8):
         obs, rew, _te, _tr, info = env.step(np.array([1.0, 1.0], np.float32))
         total += info["n_discharged"]
-        assert info["throughput"] == pytest.approx(info["n_discharged"] * m / 0.02, rel=1e-3)
+        span = info["time"] - t_prev          # the interval in whole DEM steps (~0.02 s)
+        t_prev = info["time"]
+        assert span == pytest.approx(0.02, rel=0.01)
+        assert info["throughput"] == pytest.approx(info["n_discharged"] * m / span, rel=1e-9)
         assert info["reward_throughput"] == pytest.approx(info["throughput"] / uw.scales.throughput)
         assert obs[1] == pytest.approx(info["throughput"] / uw.scales.throughput, rel=1e-5)
         assert info["n_active"] == 12        # recirculated, never lost

@@ -46,7 +46,7 @@ def test_anti_windup_and_drive_limits():
 
 
 def test_pi_tracks_a_setpoint_step_better_than_the_fixed_drive():
-    kw = dict(n_particles=12, stiffness_scale=100.0, setpoint_schedule="step")
+    kw = dict(n_particles=12, fidelity="fast", setpoint_schedule="step")
     env = gym.make("vibrogym:VibroConveyor-v0", **kw)
     model, kc, tau_i = tune_on_env(env, 6e-5, 1.2e-4, 100.0)
     assert model.gain > 0

@@ -91,6 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="drive angle beta to the floor in degrees (default: 30)")
     run.add_argument("--duration", type=float, default=2.0,
                      help="measuring window in simulated s (default: 2)")
+    run.add_argument("--fidelity", default="paper",
+                     help="numerical preset applied to the scene: paper (the reference, "
+                          "default) or fast (see docs/speed_accuracy.md), or a TOML path")
     run.add_argument("--settle", type=float, default=0.5,
                      help="simulated s of driving before measuring (default: 0.5)")
     run.add_argument("--seed", type=int, default=0, help="random seed of the pile (default: 0)")
@@ -257,7 +260,9 @@ def _cmd_run(args) -> int:
     if args.seed < 0:
         raise _InputError(f"seed = {args.seed!r} is invalid: must be a non-negative integer")
     overrides = parse_overrides(args.overrides)
+    from .fidelity import load_fidelity
     scene = load_scene(args.scene)
+    scene = load_fidelity(args.fidelity).apply(scene)     # explicit --set values win
     if overrides:
         scene = scene.replace(**overrides)
 
@@ -283,7 +288,8 @@ def _cmd_run(args) -> int:
 
     report = dict(res.to_dict())
     report.update({
-        "scene": scene.name, "flat_ratio": scene.flat_ratio, "n_particles": scene.n_particles,
+        "scene": scene.name, "fidelity": args.fidelity, "flat_ratio": scene.flat_ratio,
+        "n_particles": scene.n_particles,
         "amplitude": amplitude, "frequency": frequency, "period": 1.0 / frequency,
         "angle_deg": angle, "seed": args.seed, "overrides": overrides,
         "settle": settle, "dt": sim.dt, "safe_dt": sim.safe_dt,

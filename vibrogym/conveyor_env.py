@@ -126,9 +126,14 @@ class VibroConveyorEnv(gym.Env):
     * ``scene``: None (the task's default), a shipped scene name, a TOML path
       or a ``vibrogym.Scene``; the throughput task runs it with
       ``right_end = "recirculate"``.  ``scene_overrides``: dict of any Scene
-      fields.  ``fidelity``: "paper" (paper stiffness; the only preset so far).
-      ``stiffness_scale`` (1.0): divides stiffness_pp and stiffness_pw (the
-      automatic dt grows by its square root).
+      fields.  ``fidelity`` ("fast"): the numerical preset of ``envs/fidelity/``
+      (``vibrogym.fidelity``): "fast" (the default, the cheapest setting of the
+      speed-accuracy study whose V_m is within 5 % of the reference; see
+      docs/speed_accuracy.md) or "paper" (the scene's own stiffness, dt and
+      friction regularisation: the reference), or a ``vibrogym.fidelity.Fidelity``.
+      ``stiffness_scale`` (None = the preset's): divides stiffness_pp and
+      stiffness_pw instead of the preset's factor (the automatic dt grows by its
+      square root up to the friction cap).
     * Physical parameters (None = the scene's value), also per episode via
       ``reset(options=...)``: ``flat_ratio``, ``friction_pp``, ``friction_pw``,
       ``restitution_pp``, ``restitution_pw``, ``n_particles``,
@@ -153,8 +158,15 @@ class VibroConveyorEnv(gym.Env):
 
     ## Vectorized environment
 
-    Coming: a native vector env (one batched compiled call per step for all
-    conveyors) via ``gymnasium.make_vec``, sharing :mod:`vibrogym.env_core`.
+    ``gymnasium.make_vec("vibrogym:VibroConveyor-v0", num_envs=N, **kwargs)``
+    gives :class:`vibrogym.vector_env.VibroConveyorVectorEnv` (the registered
+    ``vector_entry_point``): N conveyors whose DEM advances in one batched
+    compiled call per step (numba threads, one world each), sharing
+    :mod:`vibrogym.env_core` with this class, so sub-env i with seed s + i is
+    step for step this env with seed s + i.  ``autoreset_mode`` "next_step"
+    (default) or "same_step"; truncation after ``max_episode_steps`` is done by
+    the vector env.  :class:`vibrogym.sb3_adapter.SB3VecEnv` wraps it for
+    Stable-Baselines3.
 
     ## Version History
 
@@ -163,8 +175,8 @@ class VibroConveyorEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
 
-    def __init__(self, render_mode=None, *, task="setpoint", scene=None, fidelity="paper",
-                 stiffness_scale=1.0, scene_overrides=None, randomize=None,
+    def __init__(self, render_mode=None, *, task="setpoint", scene=None, fidelity="fast",
+                 stiffness_scale=None, scene_overrides=None, randomize=None,
                  flat_ratio=None, friction_pp=None, friction_pw=None, restitution_pp=None,
                  restitution_pw=None, n_particles=None, trough_angle_deg=None,
                  pile_cache_size=4, render_size=(640, 320), **config):
@@ -175,12 +187,8 @@ class VibroConveyorEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r} is invalid: must be None or one of "
                              + ", ".join(map(repr, self.metadata["render_modes"])))
-        if fidelity not in core.FIDELITIES:
-            raise ValueError(f"fidelity = {fidelity!r} is invalid: must be one of "
-                             + ", ".join(map(repr, core.FIDELITIES)))
         self.cfg = core.EnvConfig(task=task, **config)
-        self.stiffness_scale = core.check_number("stiffness_scale", stiffness_scale,
-                                            "a finite number > 0", lambda v: v > 0)
+        self.fidelity = core.resolve_fidelity(fidelity, stiffness_scale)
         if isinstance(pile_cache_size, bool) or not isinstance(pile_cache_size, (int, np.integer)) \
                 or pile_cache_size < 1:
             raise ValueError(f"pile_cache_size = {pile_cache_size!r} is invalid: "
@@ -197,7 +205,7 @@ class VibroConveyorEnv(gym.Env):
             restitution_pp=restitution_pp, restitution_pw=restitution_pw,
             n_particles=n_particles, trough_angle_deg=trough_angle_deg).items() if v is not None}
         # the configured scene (kwargs applied, no randomisation): validates the kwargs now
-        self.scene = core.episode_scene(nominal, self.params, self.stiffness_scale)
+        self.scene = core.episode_scene(nominal, self.params, self.fidelity)
         self.randomize = core.check_randomize(randomize, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:
@@ -227,7 +235,7 @@ class VibroConveyorEnv(gym.Env):
         params.update(core.draw_randomized(self.randomize, self.np_random))
         params.update({k: options[k] for k in core.PHYSICAL_PARAMS if k in options})
         try:
-            scene = core.episode_scene(self._nominal, params, self.stiffness_scale)
+            scene = core.episode_scene(self._nominal, params, self.fidelity)
         except ValueError as exc:
             raise ValueError(f"reset options / randomize: {exc}") from None
         if "pile_index" in options:

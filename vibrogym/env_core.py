@@ -24,10 +24,11 @@ SI units throughout (m, s, kg, Hz).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
+from .fidelity import Fidelity, load_fidelity
 from .scene import Scene, load_scene
 from .piles import (PILES, Pile, PileCache, donor_scene, geometric_twin,  # noqa: F401
                     relax_pile)
@@ -35,7 +36,6 @@ from .simulation import Simulation
 
 TASKS = ("setpoint", "throughput")
 SCHEDULES = ("constant", "step", "random")
-FIDELITIES = ("paper",)
 # physical parameters settable as env kwargs, per episode in reset(options) and in `randomize`
 PHYSICAL_PARAMS = ("flat_ratio", "friction_pp", "friction_pw", "restitution_pp",
                    "restitution_pw", "n_particles", "trough_angle_deg")
@@ -362,13 +362,22 @@ def base_scene(scene, task: str) -> Scene:
     return sc
 
 
-def episode_scene(nominal: Scene, params: dict, stiffness_scale: float) -> Scene:
-    """The nominal scene with the episode's physical parameters and stiffness scale."""
+def resolve_fidelity(fidelity, stiffness_scale=None) -> Fidelity:
+    """The env's fidelity preset (name, path or Fidelity), with ``stiffness_scale``
+    (if not None) replacing the preset's stiffness factor."""
+    fid = load_fidelity(fidelity)
+    if stiffness_scale is not None:
+        scale = check_number("stiffness_scale", stiffness_scale, "None or a finite number > 0",
+                             lambda v: v > 0)
+        fid = replace(fid, name=f"{fid.name}, stiffness/{scale:g}", stiffness_scale=scale)
+    return fid
+
+
+def episode_scene(nominal: Scene, params: dict, fidelity: Fidelity) -> Scene:
+    """The nominal scene with the episode's physical parameters, at the given fidelity."""
     changes = {k: v for k, v in params.items() if v is not None}
-    if stiffness_scale != 1.0:
-        changes["stiffness_pp"] = nominal.stiffness_pp / stiffness_scale
-        changes["stiffness_pw"] = nominal.stiffness_pw / stiffness_scale
-    return nominal.replace(**changes) if changes else nominal
+    scene = nominal.replace(**changes) if changes else nominal
+    return fidelity.apply(scene)
 
 
 def draw_randomized(randomize: dict, rng: np.random.Generator) -> dict:
