@@ -154,7 +154,6 @@ def test_unstable_dt_raises_simulation_unstable():
     assert err.dt_safe == pytest.approx(safe)
     assert err.time > 0
     assert "dt" in str(err)
-    assert np.all(np.isfinite(sim.positions[sim.active])) or True
     with pytest.raises(vg.SimulationUnstable):   # a dead simulation stays dead
         sim.advance(0.01)
 

@@ -9,57 +9,17 @@ Tolerance: overlap error < 1e-3 of the minor semi-axis (the issue's bar).
 import math
 
 import numpy as np
+import pytest
 
 from vibrogym.dem.geometry import ellipse_normal, line_contact, pair_contact
 
-N_BOUNDARY = 1440
+from vibrogym.reference import boundary, brute_overlap
+from vibrogym.reference import random_overlapping_pairs as _pairs
 
 
-def boundary(cx, cy, th, r, b, n=N_BOUNDARY):
-    t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
-    x, y = r * np.cos(t), b * np.sin(t)
-    c, s = math.cos(th), math.sin(th)
-    return np.stack([cx + c * x - s * y, cy + s * x + c * y], axis=1)
-
-
-def brute_separation(pi, pj, phis):
-    """g(phi) = min over translations: d.n - h_i(n) - h_j(-n) from sampled points."""
-    n = np.stack([np.cos(phis), np.sin(phis)], axis=1)        # (m, 2)
-    hi = (pi @ n.T).max(axis=0)                                # support of i along n
-    hj = (-(pj @ n.T)).max(axis=0)                             # support of j along -n
-    return -hi - hj    # = min_{a in i, b in j} (b - a).n   (points absolute)
-
-
-def brute_overlap(ci, thi, ri, bi, cj, thj, rj, bj):
-    pi = boundary(ci[0], ci[1], thi, ri, bi)
-    pj = boundary(cj[0], cj[1], thj, rj, bj)
-    phis = np.linspace(-math.pi, math.pi, 2880, endpoint=False)
-    g = brute_separation(pi, pj, phis)
-    k = int(np.argmax(g))
-    fine = np.linspace(phis[k] - 0.004, phis[k] + 0.004, 801)
-    gf = brute_separation(pi, pj, fine)
-    kf = int(np.argmax(gf))
-    return -gf[kf], fine[kf]
-
-
-def random_overlapping_pairs(n, seed):
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        ri, rj = 1.0, rng.uniform(0.7, 1.3)
-        pi_, pj_ = rng.uniform(0.3, 1.0, size=2)
-        bi, bj = pi_ * ri, pj_ * rj
-        thi, thj = rng.uniform(0, 2 * math.pi, size=2)
-        phi = rng.uniform(0, 2 * math.pi)
-        # place j along phi so that the pair just touches, then push in by a small overlap
-        from vibrogym.dem.geometry import support_point
-        nx, ny = math.cos(phi), math.sin(phi)
-        hi, _, _ = support_point(nx, ny, math.cos(thi), math.sin(thi), ri, bi)
-        hj, _, _ = support_point(nx, ny, math.cos(thj), math.sin(thj), rj, bj)
-        depth = rng.uniform(1e-4, 0.1) * min(bi, bj)
-        dist = hi + hj - depth
-        out.append(((0.0, 0.0), thi, ri, bi, (dist * nx, dist * ny), thj, rj, bj))
-    return out
+def random_overlapping_pairs(n, seed, flat_ratio_range=(0.3, 1.0)):
+    """(ci, thi, ri, bi, cj, thj, rj, bj) of ``n`` random overlapping pairs."""
+    return [q[:8] for q in _pairs(n, seed, flat_ratio_range)]
 
 
 def test_ellipse_overlap_matches_brute_force_reference():
@@ -140,3 +100,16 @@ def test_line_contact_closed_form():
         k = int(np.argmin(pts[:, 1]))
         assert abs(qx - pts[k, 0]) < 1e-3
         assert abs(qy - 0.5 * lowest) < 1e-6
+
+
+@pytest.mark.parametrize("flat_range", [(0.2, 0.3), (0.1, 0.2)])
+def test_very_flat_ellipses_still_match_the_brute_force_reference(flat_range):
+    """Flat ratios down to 0.1 (the stability study's low end): cold solves converge and the
+    overlap stays within 1e-3 of the minor semi-axis (same bar as above)."""
+    for ci, thi, ri, bi, cj, thj, rj, bj in random_overlapping_pairs(150, 7, flat_range):
+        dx, dy = cj[0] - ci[0], cj[1] - ci[1]
+        phi, overlap, iters, fallback, converged = ellipse_normal(
+            dx, dy, thi, ri, bi, thj, rj, bj, 0.0, False, 1e-12, 30)
+        assert converged
+        ref, _ = brute_overlap(ci, thi, ri, bi, cj, thj, rj, bj)
+        assert abs(overlap - ref) < 1e-3 * min(bi, bj), (overlap, ref)
