@@ -6,8 +6,8 @@ Measured with ``gymnasium.utils.performance`` on ``VibroConveyor-v0`` (the
 default periodic bed of 40 paper particles, 0.05 s control interval):
 the single env, the native vector env (N = 1, 4, 16 on 2 numba threads) and
 SB3's ``SubprocVecEnv`` of single envs (N = 2, one process per core), each at
-paper stiffness and with the contacts softened 100x (``stiffness_scale=100``,
-dt 10x larger).  Real-time factor = simulated seconds per wall second.
+the ``fast`` (the env's default) and ``paper`` fidelity presets (envs/fidelity/,
+docs/speed_accuracy.md).  Real-time factor = simulated seconds per wall second.
 Environments are warmed up (numba compile, pile cache) before timing.
 """
 from __future__ import annotations
@@ -23,7 +23,7 @@ from gymnasium.utils.performance import benchmark_step, benchmark_vector_step
 import vibrogym  # noqa: F401
 
 ENV_ID = "vibrogym:VibroConveyor-v0"
-SETTINGS = {"paper": {}, "stiffness/100": {"stiffness_scale": 100.0}}
+SETTINGS = {"fast": {"fidelity": "fast"}, "paper": {"fidelity": "paper"}}
 
 
 def control_interval(kwargs) -> float:
@@ -95,7 +95,7 @@ def main(argv=None):
             rows.append((label, name, rate, rate * ci))
             print(f"{label:14s} {name:36s} {rate:8.1f} env-steps/s  real-time x{rate * ci:6.2f}",
                   flush=True)
-    table = ["| contacts | environment | env-steps/s | real-time factor (all envs) |",
+    table = ["| fidelity | environment | env-steps/s | real-time factor (all envs) |",
              "|---|---|---|---|"]
     table += [f"| {a} | {b} | {c:.1f} | {d:.2f} |" for a, b, c, d in rows]
     text = "\n".join(table) + "\n"
