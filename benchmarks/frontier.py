@@ -26,7 +26,7 @@ every setting alike.  Cost = wall-clock seconds per simulated second of one work
 (build and pile settling excluded, they are done once per env reset cache).
 
 **Stability map** (:mod:`stability_map`, next to this file): dt against stiffness
-and flat ratio for the integrator, the contact solver down to p = 0.2, high
+and flat ratio for the integrator, the contact solver down to p = 0.1, high
 amplitudes / frequencies, and the regularisation of Coulomb friction.
 """
 from __future__ import annotations
@@ -186,9 +186,28 @@ def _mean_se(x):
     return float(x.mean()), float(se)
 
 
+def _cell_cost(c) -> float:
+    """Wall s per simulated s of one (setting, p, a) cell (nan without finished runs)."""
+    sim = sum(c["sim"])
+    return sum(c["wall"]) / sim if sim > 0 else math.nan
+
+
+def _geo_mean(values) -> float:
+    v = [x for x in values if x > 0 and math.isfinite(x)]
+    return float(np.exp(np.mean(np.log(v)))) if v else math.nan
+
+
 def analyse(data):
     """Per setting: cost, speed-up, V_m / spread errors against the reference (with their
-    standard uncertainties), worst errors.  Returns (reference table, setting rows)."""
+    standard uncertainties), worst errors.  Returns (reference table, setting rows).
+
+    Cost and speed-up are taken per (p, a) cell and then averaged (cost: arithmetic mean
+    over the amplitudes; speed-up: geometric mean of the cells' ratios), so settings
+    with fewer seeds at the expensive low-amplitude points are not favoured.
+    """
+    if REFERENCE not in data or not any(c["v"] for c in data[REFERENCE].values()):
+        raise ValueError(f"no finished runs of the reference setting {REFERENCE!r} in the "
+                         "frontier CSV: run `python benchmarks/frontier.py --part frontier`")
     ref = data[REFERENCE]
     ref_tab = {}
     for key, c in ref.items():
@@ -196,20 +215,21 @@ def analyse(data):
         s, sse = _mean_se(c["spread"])
         ref_tab[key] = dict(v=v, se=se, rel_se=se / abs(v) if v else math.nan, n=len(c["v"]),
                             spread=s, spread_se=sse)
-    ref_cost = {p: sum(sum(c["wall"]) for (pp, _), c in ref.items() if pp == p)
-                / sum(sum(c["sim"]) for (pp, _), c in ref.items() if pp == p)
-                for p in FLAT_RATIOS if any(pp == p for pp, _ in ref)}
+    ref_cell = {key: _cell_cost(c) for key, c in ref.items()}
     rows = []
     for st in SETTINGS:
         if st.name not in data:
             continue
         cells = data[st.name]
         errs, sp_errs, unc, unstable = {}, {}, {}, 0
-        cost = {}
+        cell_cost = {key: _cell_cost(c) for key, c in cells.items()}
+        cost, speedup = {}, {}
         for p in st.flat_ratios:
-            wall = sum(sum(c["wall"]) for (pp, _), c in cells.items() if pp == p)
-            sim = sum(sum(c["sim"]) for (pp, _), c in cells.items() if pp == p)
-            cost[p] = wall / sim if sim else math.nan
+            mine = [k for k in cell_cost if k[0] == p and math.isfinite(cell_cost[k])]
+            if not mine:
+                continue
+            cost[p] = float(np.mean([cell_cost[k] for k in mine]))
+            speedup[p] = _geo_mean(ref_cell.get(k, math.nan) / cell_cost[k] for k in mine)
         for key, c in cells.items():
             unstable += c["unstable"]
             if key not in ref_tab or not c["v"]:
@@ -219,9 +239,11 @@ def analyse(data):
             r = ref_tab[key]
             errs[key] = (v - r["v"]) / r["v"]
             se = 0.0 if math.isnan(se) else se
-            unc[key] = math.hypot(se, r["se"]) / abs(r["v"])
+            # the reference against itself: only its own standard error
+            unc[key] = (r["se"] if st.name == REFERENCE else math.hypot(se, r["se"])) / abs(r["v"])
             sp_errs[key] = (s - r["spread"]) / r["spread"]
-        speedup = {p: ref_cost[p] / cost[p] for p in cost if p in ref_cost and cost[p] > 0}
+        all_cells = [ref_cell.get(k, math.nan) / cell_cost[k] for k in cell_cost
+                     if math.isfinite(cell_cost[k]) and cell_cost[k] > 0]
         worst = max(errs, key=lambda k: abs(errs[k])) if errs else None
         rows.append(dict(name=st.name, knob=st.knob, flat_ratios=list(st.flat_ratios),
                          cost=cost, speedup=speedup, errors=errs, uncertainty=unc,
@@ -230,8 +252,7 @@ def analyse(data):
                          worst_unc=unc[worst] if worst else math.nan,
                          worst_at=worst,
                          worst_spread=max((abs(e) for e in sp_errs.values()), default=math.nan),
-                         mean_speedup=float(np.exp(np.mean(np.log(list(speedup.values())))))
-                         if speedup else math.nan))
+                         mean_speedup=_geo_mean(all_cells)))
     return ref_tab, rows
 
 
@@ -278,7 +299,8 @@ def tables(ref_tab, rows, front, fast) -> str:
                  f"{r['spread'] * 1e3:.0f} |")
     L += ["", "#### Settings against the reference", "",
           "Error = (V_m − V_m,ref) / V_m,ref in %, ± its standard uncertainty (both standard "
-          "errors combined). Cost = wall s per simulated s (one worker).", ""]
+          "errors combined). Cost = wall s per simulated s (one worker), mean over the amplitudes; "
+          "speed-up = geometric mean over the (p, a) cells of reference cost / cost.", ""]
     head = "| setting | knob | cost p=1 | cost p=0.64 | speed-up (geo. mean) | " + " | ".join(
         f"p={p:g} a={a * 1e3:g}" for p in FLAT_RATIOS for a in AMPLITUDES) + \
         " | worst V_m | worst spread | Pareto |"

@@ -4,16 +4,18 @@ Four studies, each classifying runs as *stable* (no guard trip, accurate), *inac
 (no trip, but an accuracy bar missed) or *unstable* (``SimulationUnstable`` raised):
 
 1. **Integrator: dt against stiffness and flat ratio.**  The periodic bed (40 paper
-   particles) with flat ratio p in {1, 0.8, 0.64, 0.4, 0.2}, paper stiffness and
-   softened 100x, dt = m x the automatic dt for m = 0.5 ... 32.  Unstable: the guard
+   particles) with flat ratio p in {1, 0.8, 0.64, 0.4, 0.2}, paper stiffness, softened
+   100x and the ``fast`` preset, dt = m x that configuration's automatic dt for
+   m = 0.5 ... 32 (the automatic dt of k/100 is capped by the friction rate, so its
+   dt_fraction column is the real dt / contact duration).  Unstable: the guard
    trips while the bed is driven at a = 0.2 mm, f = 100 Hz, beta = 30 deg for 0.2 s.
    Inaccurate: the restitution a head-on pair impact realises at that dt is more than
    2 % off e_pp = 0.62 (an analytic target).
 2. **Contact solver down to p = 0.1.**  Random overlapping pairs against the
    brute-force overlap of :mod:`vibrogym.reference`: worst error / minor semi-axis,
    converged fraction, iterations (cold solve) and fallbacks.
-3. **High amplitudes / frequencies** at the default dt of three stiffnesses (paper,
-   /100, /1000), p = 0.64 bed, a = 0.02 ... 2 mm, f = 20 ... 300 Hz, 0.2 s.
+3. **High amplitudes / frequencies** at the default dt of paper stiffness, the ``fast``
+   preset, /100 and /1000, p = 0.64 bed, a = 0.02 ... 2 mm, f = 20 ... 300 Hz, 0.2 s.
    Inaccurate: the largest overlap exceeds 5 % of the minor semi-axis (linear
    contact laws assume small overlaps; the guard trips at 25 %).
 4. **Unregularised Coulomb friction.**  A block (no rotation) resting on a 10 deg
@@ -33,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 import vibrogym as vg
-from vibrogym.contact_params import auto_dt
+from vibrogym.contact_params import auto_dt, contact_duration
 from vibrogym.dem import layout as L
 
 E_TARGET = 0.62
@@ -106,7 +108,7 @@ def integrator_map(quick=False):
                 except vg.SimulationUnstable as exc:
                     status, err = UNSTABLE, exc.reason
                 out.append(dict(stiffness_scale=label, flat_ratio=p, dt_multiple=m, dt=dt,
-                                dt_fraction=m * sc.dt_fraction, status=status,
+                                dt_fraction=dt / contact_duration(sc), status=status,
                                 restitution=e_real, reason=err, wall_per_sim_s=t_wall))
     return out
 
@@ -229,7 +231,8 @@ def charts(res, path):
     ax.imshow(grid, cmap=cmap, vmin=0, vmax=2, aspect="auto")
     ax.set_xticks(range(len(mults)), [f"{m:g}" for m in mults])
     ax.set_yticks(range(len(ylab)), ylab)
-    ax.set_xlabel("dt / the preset's automatic dt (k/1, k/100: 0.05 contact durations; fast: 0.2)")
+    ax.set_xlabel("dt / automatic dt (k/1: 0.05 contact durations, k/100: 0.036 (friction cap), "
+                  "fast: 0.2)", fontsize=8)
     ax.set_title("1. integrator: driven bed (a = 0.2 mm, 100 Hz) + pair restitution")
 
     ax = axes[0, 1]

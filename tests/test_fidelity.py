@@ -24,8 +24,6 @@ def test_fast_preset_changes_only_numerics_and_is_cheaper():
     for name in physical:
         assert getattr(fast, name) == getattr(sc, name), name
     assert auto_dt(fast) > 3 * auto_dt(sc)
-    # restitution is calibrated from the (softened) stiffness: the impacts still realise e
-    assert fast.restitution_pp == sc.restitution_pp
 
 
 def test_fidelity_validation_names_the_field(tmp_path):
@@ -53,3 +51,20 @@ def test_env_uses_fast_by_default_and_switches_to_paper():
     assert auto_dt(env.scene) > 3 * auto_dt(paper.scene)
     softer = gym.make("vibrogym:VibroConveyor-v0", n_particles=8, stiffness_scale=1000.0).unwrapped
     assert softer.scene.stiffness_pp == pytest.approx(vg.load_scene("paper").stiffness_pp / 1000)
+
+
+def test_scene_overrides_win_over_the_preset():
+    """A field the user sets in scene_overrides is not rescaled or replaced by the preset;
+    the other numerical fields still follow it."""
+    import gymnasium as gym
+    paper = vg.load_scene("paper")
+    env = gym.make("vibrogym:VibroConveyor-v0", n_particles=8,
+                   scene_overrides={"dt_fraction": 0.05, "stiffness_pp": 1e6}).unwrapped
+    assert env.scene.dt_fraction == 0.05
+    assert env.scene.stiffness_pp == 1e6
+    fast = load_fidelity("fast")
+    assert env.scene.stiffness_pw == pytest.approx(paper.stiffness_pw / fast.stiffness_scale)
+    assert env.scene.tangential_damping == pytest.approx(
+        paper.tangential_damping / fast.tangential_damping_scale)
+    env.reset(seed=0)
+    assert env.sim.scene.dt_fraction == 0.05 and env.sim.scene.stiffness_pp == 1e6

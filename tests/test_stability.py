@@ -71,7 +71,8 @@ def test_flat_ellipses_down_to_p_0_2_are_stable_at_the_default_dt(preset):
     """The thinnest shape of the stability map: its fast rotational mode is inside the
     automatic dt (lever arm r in the effective mass), also at the drive corners and at
     the preset's margin."""
-    run_corners(scene_at("periodic", preset, flat_ratio=0.2, n_particles=30), MARGIN[preset])
+    run_corners(scene_at("periodic", preset, flat_ratio=0.2, n_particles=30),
+                MARGIN.get(preset, 2.0))
     sim = run_corners(scene_at("periodic", preset, flat_ratio=0.2, n_particles=30), 1.0)
     assert np.all(np.isfinite(sim.positions))
     assert sim.solver_stats()["unconverged"] == 0

@@ -128,9 +128,11 @@ class VibroConveyorEnv(gym.Env):
       ``right_end = "recirculate"``.  ``scene_overrides``: dict of any Scene
       fields.  ``fidelity`` ("fast"): the numerical preset of ``envs/fidelity/``
       (``vibrogym.fidelity``): "fast" (the default, the cheapest setting of the
-      speed-accuracy study whose V_m is within 5 % of the reference; see
-      docs/speed_accuracy.md) or "paper" (the scene's own stiffness, dt and
-      friction regularisation: the reference), or a ``vibrogym.fidelity.Fidelity``.
+      speed-accuracy study whose V_m point estimates are within 5 % of the
+      reference; see docs/speed_accuracy.md) or "paper" (the scene's own stiffness, dt and
+      friction regularisation: the reference), a path to a preset TOML file, or a
+      ``vibrogym.fidelity.Fidelity``.  Fields given in ``scene_overrides`` win over
+      the preset.
       ``stiffness_scale`` (None = the preset's): divides stiffness_pp and
       stiffness_pw instead of the preset's factor (the automatic dt grows by its
       square root up to the friction cap).
@@ -205,7 +207,8 @@ class VibroConveyorEnv(gym.Env):
             restitution_pp=restitution_pp, restitution_pw=restitution_pw,
             n_particles=n_particles, trough_angle_deg=trough_angle_deg).items() if v is not None}
         # the configured scene (kwargs applied, no randomisation): validates the kwargs now
-        self.scene = core.episode_scene(nominal, self.params, self.fidelity)
+        self._explicit = tuple(scene_overrides or ())      # fields the preset must not touch
+        self.scene = core.episode_scene(nominal, self.params, self.fidelity, self._explicit)
         self.randomize = core.check_randomize(randomize, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:
@@ -235,7 +238,7 @@ class VibroConveyorEnv(gym.Env):
         params.update(core.draw_randomized(self.randomize, self.np_random))
         params.update({k: options[k] for k in core.PHYSICAL_PARAMS if k in options})
         try:
-            scene = core.episode_scene(self._nominal, params, self.fidelity)
+            scene = core.episode_scene(self._nominal, params, self.fidelity, self._explicit)
         except ValueError as exc:
             raise ValueError(f"reset options / randomize: {exc}") from None
         if "pile_index" in options:

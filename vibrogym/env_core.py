@@ -373,11 +373,16 @@ def resolve_fidelity(fidelity, stiffness_scale=None) -> Fidelity:
     return fid
 
 
-def episode_scene(nominal: Scene, params: dict, fidelity: Fidelity) -> Scene:
-    """The nominal scene with the episode's physical parameters, at the given fidelity."""
+def episode_scene(nominal: Scene, params: dict, fidelity: Fidelity, keep=()) -> Scene:
+    """The nominal scene with the episode's physical parameters, at the given fidelity.
+
+    ``keep``: Scene fields the user set explicitly (``scene_overrides``); the preset
+    leaves them alone (explicit values win, as with ``vibrogym run --set``).
+    """
     changes = {k: v for k, v in params.items() if v is not None}
     scene = nominal.replace(**changes) if changes else nominal
-    return fidelity.apply(scene)
+    preset = {k: v for k, v in fidelity.changes(scene).items() if k not in set(keep)}
+    return scene.replace(**preset) if preset else scene
 
 
 def draw_randomized(randomize: dict, rng: np.random.Generator) -> dict:

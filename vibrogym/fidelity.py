@@ -9,13 +9,14 @@ iteration cap.  Presets ship as TOML files in ``envs/fidelity/`` (package
 ``vibrogym.scenes``, folder ``fidelity``):
 
 * ``paper`` -- the reference: the scene's own (paper) values, nothing changed.
-* ``fast``  -- the cheapest setting of the speed-accuracy study whose V_m stays
-  within 5 % of ``paper`` over the study's range (benchmarks/frontier.py,
-  docs/speed_accuracy.md gives its measured error and speed-up).
+* ``fast``  -- the cheapest setting of the speed-accuracy study whose V_m point
+  estimates stay within 5 % of ``paper`` over the study's range (worst +4.8 +- 2.3 %;
+  benchmarks/frontier.py, docs/speed_accuracy.md gives its error and speed-up).
 
 ``apply(scene)`` returns the scene with the preset's changes; every field left out of
 a preset file keeps the scene's value.  The environments take ``fidelity=`` by name
-(default ``fast``); ``vibrogym run --fidelity`` does the same for one run.
+(default ``fast``: control work wants speed); ``vibrogym run --fidelity`` applies one to
+a single run (default ``paper``: the CLI reports V_m, so it defaults to the reference).
 """
 from __future__ import annotations
 
