@@ -1,0 +1,434 @@
+"""The controller benchmark of docs/agents.md: open-loop lookup, PI and PPO on the same tasks.
+
+    python agents/benchmark.py                    # ~10 min on 2 cores; writes docs/agents_*
+    python agents/benchmark.py --quick --out /tmp/b   # smoke run (tiny budget)
+
+Environment: ``VibroConveyor-v0`` with its defaults (periodic bed of 40 paper
+particles, ``fast`` fidelity, 0.05 s control interval, 100 intervals = 5 s per
+episode, drive angle 30 deg).  Controllers:
+
+* **open-loop lookup** -- for each setpoint the constant drive (f = 100 Hz) that an
+  amplitude sweep on the same env says gives that V_m (V_m after the first second,
+  averaged over the sweep's seeds; the sweep table is written to
+  ``docs/agents_lookup.csv``); on a step schedule it switches to the looked-up drive
+  of the new setpoint at the step time (scheduled open loop).
+* **PI** -- :mod:`agents.pi_controller`, gains from its documented procedure (step
+  test -> FOPDT -> SIMC) run on this env, f = 100 Hz.
+* **PPO** -- the committed model ``agents/models/ppo_setpoint`` (``agents/ppo.py``),
+  deterministic actions, observations normalised with its saved statistics.
+
+Scenarios: constant setpoints 30, 60, 90 mm/s, a step 40 -> 80 mm/s at 2.5 s, and a
+plant mismatch (60 mm/s on a trough inclined 3 deg uphill, while the lookup and the PI
+gains come from the level trough); seeds 0-4 each
+(the env's pile seed; the lookup sweep uses seeds 100-101).  Metrics per episode:
+tracking error = mean |V_m - setpoint| / setpoint over the intervals after the first
+second; settling time after the step = time from the step until the 3-interval
+moving average of V_m enters and stays within +-10 % of the new setpoint (the rest
+of the episode if it never does); effort = mean (a f / (a_max f_max))^2.  Throughput
+task (``VibroConveyorThroughput-v0``): discharged kg/s and return of the best constant
+drive of an amplitude x frequency sweep (by the task's reward, pile seed 100) and of the PPO model for that task if one is committed.  Reported:
+mean +- std over the seeds.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import gymnasium as gym  # noqa: E402
+
+import vibrogym  # noqa: E402,F401
+from agents.open_loop import drive_to_action  # noqa: E402
+from agents.pi_controller import PIController, tune_on_env  # noqa: E402
+from vibrogym.docs_blocks import replace_block  # noqa: E402
+
+FREQUENCY = 100.0                       # Hz, open-loop and PI
+SETPOINTS = (0.03, 0.06, 0.09)          # m/s, constant schedules
+STEP = (0.04, 0.08, 2.5)                # m/s before, after; s of the step
+SETTLE_BAND = 0.10
+WARMUP = 1.0                            # s excluded from the tracking error
+MODEL = HERE / "models" / "ppo_setpoint"
+MODEL_THROUGHPUT = HERE / "models" / "ppo_throughput"
+
+
+# ------------------------------------------------------------- controllers
+class Controller:
+    """Interface: ``reset(env, options)`` at episode start, ``act(obs, info, t)`` -> action."""
+    name = "controller"
+
+    def reset(self, env, options):
+        self.env = env
+
+    def act(self, obs, info, t):
+        raise NotImplementedError
+
+
+class LookupOpenLoop(Controller):
+    """Constant drive per setpoint from an amplitude sweep, switched at the step time."""
+    name = "open-loop lookup"
+
+    def __init__(self, amplitudes, velocities):
+        a = np.asarray(amplitudes, float)
+        v = np.maximum.accumulate(np.asarray(velocities, float))   # monotone for inversion
+        self.a, self.v = a, v
+
+    def amplitude_for(self, setpoint: float) -> float:
+        """Smallest swept amplitude whose V_m reaches the setpoint (linear between sweep
+        points); a setpoint outside the swept V_m range takes the nearest end, with a
+        warning."""
+        if not self.v[0] <= setpoint <= self.v[-1]:
+            warnings.warn(f"setpoint {setpoint * 1e3:.1f} mm/s is outside the swept V_m range "
+                          f"{self.v[0] * 1e3:.1f}..{self.v[-1] * 1e3:.1f} mm/s: holding the "
+                          "nearest end of the sweep", stacklevel=2)
+        k = int(np.searchsorted(self.v, setpoint))          # first point with v >= setpoint
+        if k <= 0:
+            return float(self.a[0])
+        if k >= len(self.v):
+            return float(self.a[-1])
+        v0, v1 = self.v[k - 1], self.v[k]
+        w = 0.0 if v1 == v0 else (setpoint - v0) / (v1 - v0)
+        return float(self.a[k - 1] + w * (self.a[k] - self.a[k - 1]))
+
+    def reset(self, env, options):
+        self.env = env
+        self.schedule = options or {}
+
+    def setpoint_at(self, t):
+        s = self.schedule
+        if s.get("schedule") == "step" and t >= s["setpoint_step_time"] - 1e-9:
+            return s["setpoint_step"]
+        return s["setpoint"]
+
+    def act(self, obs, info, t):
+        cfg = self.env.unwrapped.cfg
+        act, _ = drive_to_action(self.amplitude_for(self.setpoint_at(t)), FREQUENCY,
+                                 cfg.amplitude_range, cfg.frequency_range)
+        return act
+
+
+class PI(Controller):
+    name = "PI"
+
+    def __init__(self, env, kc, tau_i):
+        self.pi = PIController.for_env(env, kc, tau_i, FREQUENCY)
+
+    def reset(self, env, options):
+        self.env = env
+        self.pi.reset()
+        self.setpoint = options["setpoint"]
+
+    def act(self, obs, info, t):
+        if info is not None:
+            self.pi.update(self.setpoint, info["conveying_velocity"])
+        self.setpoint = float(obs[1]) * self.env.unwrapped.scales.velocity
+        return self.pi.action()
+
+
+class PPOPolicy(Controller):
+    name = "PPO"
+
+    def __init__(self, model_dir: Path, env_id: str):
+        from stable_baselines3 import PPO
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+        import torch
+        torch.set_num_threads(1)
+        self.model = PPO.load(model_dir / "model.zip", device="cpu")
+        self.norm = None
+        if (model_dir / "vecnormalize.pkl").exists():
+            dummy = DummyVecEnv([lambda: gym.make(env_id, n_particles=4)])
+            self.norm = VecNormalize.load(str(model_dir / "vecnormalize.pkl"), dummy)
+            self.norm.training = False
+
+    def act(self, obs, info, t):
+        o = self.norm.normalize_obs(obs[None]) if self.norm is not None else obs[None]
+        action, _ = self.model.predict(o, deterministic=True)
+        return action[0]
+
+
+# --------------------------------------------------------------- episodes
+def run_episode(env, ctrl: Controller, seed: int, options: dict) -> dict:
+    obs, info = env.reset(seed=seed, options=options)
+    ctrl.reset(env, options)
+    interval = env.unwrapped.cfg.control_interval
+    rows = {k: [] for k in ("t", "v", "sp", "a", "f", "effort", "thr", "r")}
+    info, done, k = None, False, 0
+    while not done:
+        t = k * interval
+        sp = float(obs[1]) * env.unwrapped.scales.velocity
+        action = ctrl.act(obs, info, t)
+        obs, r, term, trunc, info = env.step(action)
+        rows["t"].append(t + interval)
+        rows["v"].append(info["conveying_velocity"])
+        rows["sp"].append(info.get("setpoint", sp))
+        rows["a"].append(info["amplitude"])
+        rows["f"].append(info["frequency"])
+        rows["effort"].append(info["effort"])
+        rows["thr"].append(info["throughput"])
+        rows["r"].append(r)
+        done = term or trunc
+        k += 1
+    return {k: np.asarray(v) for k, v in rows.items()}
+
+
+def tracking_error(ep) -> float:
+    late = ep["t"] > WARMUP + 1e-9
+    return float(np.mean(np.abs(ep["v"][late] - ep["sp"][late]) / ep["sp"][late]))
+
+
+def settling_time(ep, t_step: float, target: float) -> float:
+    """s from the step until the 3-interval moving average stays within the band
+    (NaN if it never does before the episode ends)."""
+    t, v = ep["t"], ep["v"]
+    ma = np.convolve(v, np.ones(3) / 3, mode="full")[:len(v)]
+    inside = np.abs(ma - target) <= SETTLE_BAND * target
+    after = np.nonzero(t > t_step + 1e-9)[0]
+    for k in after:
+        if inside[k:].all():
+            return float(t[k] - t_step)
+    return math.nan
+
+
+def lookup_sweep(env, amplitudes, seeds, frequencies=(FREQUENCY,)) -> list[dict]:
+    """Constant drives on ``env``: one episode per (amplitude, frequency, seed); V_m,
+    throughput and return per interval averaged after the first second."""
+    rows = []
+    cfg = env.unwrapped.cfg
+    for f in frequencies:
+        for a in amplitudes:
+            act, _ = drive_to_action(a, f, cfg.amplitude_range, cfg.frequency_range)
+            for s in seeds:
+                env.reset(seed=s)
+                vs, thr, rew, done = [], [], [], False
+                while not done:
+                    _o, r, term, trunc, info = env.step(act)
+                    vs.append(info["conveying_velocity"])
+                    thr.append(info["throughput"])
+                    rew.append(r)
+                    done = term or trunc
+                # after the first second (the second half of a shorter episode)
+                k0 = min(int(round(WARMUP / cfg.control_interval)), len(vs) // 2)
+                rows.append(dict(amplitude=a, frequency=f, seed=s, v_m=float(np.mean(vs[k0:])),
+                                 throughput=float(np.mean(thr[k0:])),
+                                 reward=float(np.mean(rew[k0:]))))
+    return rows
+
+
+def _avg(rows, key):
+    out = {}
+    for r in rows:
+        out.setdefault(r["amplitude"], []).append(r[key])
+    amps = sorted(out)
+    return np.array(amps), np.array([np.mean(out[a]) for a in amps])
+
+
+def ms(x, scale=1.0, fmt="{:.1f}"):
+    x = np.asarray(x, float) * scale
+    return (fmt + " ± " + fmt).format(np.mean(x), np.std(x))
+
+
+# ------------------------------------------------------------------- main
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--out", default=None, help="docs folder (default: docs/, temp with --quick)")
+    ap.add_argument("--model", default=str(MODEL))
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    out = Path(args.out or (Path(tempfile.gettempdir()) / "vibrogym_bench_quick" if args.quick
+                            else ROOT / "docs"))
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    env_kw = dict(n_particles=10) if args.quick else {}
+    if args.quick:
+        env_kw["max_episode_steps"] = 30
+    env = gym.make("vibrogym:VibroConveyor-v0", **env_kw)
+    seeds = list(range(1 if args.quick else args.seeds))
+    amps = np.linspace(2e-5, 3e-4, 4 if args.quick else 15)
+
+    # 1. lookup sweep (open-loop baseline)
+    # pile seeds of the lookup sweep differ from the evaluation seeds (no peeking)
+    sweep = lookup_sweep(env, amps, [100, 101] if not args.quick else [100])
+    with open(out / "agents_lookup.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(sweep[0]))
+        w.writeheader()
+        w.writerows(sweep)
+    a_tab, v_tab = _avg(sweep, "v_m")
+    lookup = LookupOpenLoop(a_tab, v_tab)
+    print(f"lookup sweep: {len(sweep)} episodes, {time.perf_counter() - t0:.0f} s", flush=True)
+
+    # 2. PI tuned by its procedure on this env
+    model, kc, tau_i = tune_on_env(env, 6e-5, 1.2e-4, FREQUENCY,
+                                   k_step=10 if args.quick else 30,
+                                   n_intervals=25 if args.quick else 80)
+    controllers = [lookup, PI(env, kc, tau_i)]
+    model_dir = Path(args.model)
+    try:
+        import stable_baselines3  # noqa: F401
+        have_sb3 = True
+    except ImportError:
+        have_sb3 = False
+        print("stable-baselines3 not installed (pip install -e '.[rl]'): PPO left out", flush=True)
+    if have_sb3 and (model_dir / "model.zip").exists():
+        controllers.append(PPOPolicy(model_dir, "vibrogym:VibroConveyor-v0"))
+    elif have_sb3:
+        print(f"no PPO model at {model_dir}: PPO left out", flush=True)
+
+    # 3. scenarios
+    step_time = 0.6 if args.quick else STEP[2]
+    scenarios = [(f"constant {sp * 1e3:g} mm/s", dict(schedule="constant", setpoint=sp))
+                 for sp in (SETPOINTS[:1] if args.quick else SETPOINTS)]
+    scenarios.append((f"step {STEP[0] * 1e3:g} -> {STEP[1] * 1e3:g} mm/s at {step_time:g} s",
+                      dict(schedule="step", setpoint=STEP[0], setpoint_step=STEP[1],
+                           setpoint_step_time=step_time)))
+    # plant mismatch: the lookup and the PI gains were built on the level trough; here the
+    # trough rises 3 deg in the conveying direction (the value of feedback when the plant
+    # is not as modelled; the same drive conveys ~25 % slower)
+    scenarios.append(("constant 60 mm/s, trough inclined 3 deg uphill",
+                      dict(schedule="constant", setpoint=0.06, trough_angle_deg=3.0)))
+    results, traces = [], {}
+    for sc_name, opts in scenarios:
+        for ctrl in controllers:
+            eps = [run_episode(env, ctrl, s, opts) for s in seeds]
+            res = dict(scenario=sc_name, controller=ctrl.name,
+                       tracking_error=[tracking_error(e) for e in eps],
+                       effort=[float(np.mean(e["effort"])) for e in eps],
+                       ret=[float(np.sum(e["r"])) for e in eps])
+            if opts["schedule"] == "step":
+                res["settling_time"] = [settling_time(e, step_time, STEP[1]) for e in eps]
+                traces[ctrl.name] = eps[0]
+            results.append(res)
+            print(f"{sc_name:32s} {ctrl.name:18s} error {ms(res['tracking_error'], 100)} %",
+                  flush=True)
+
+    # 4. throughput task
+    thr_rows = []
+    tenv = gym.make("vibrogym:VibroConveyorThroughput-v0",
+                    **({"n_particles": 20, "max_episode_steps": 20} if args.quick else {}))
+    # the best constant drive of the box: amplitude x frequency sweep, by the task's reward
+    tsweep = lookup_sweep(tenv, amps[::2] if not args.quick else amps[-2:], [100],
+                          frequencies=(60.0, 90.0, 120.0) if not args.quick else (120.0,))
+    best = max(tsweep, key=lambda r: r["reward"])
+    best_a, best_f = best["amplitude"], best["frequency"]
+    with open(out / "agents_throughput_sweep.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(tsweep[0]))
+        w.writeheader()
+        w.writerows(tsweep)
+
+    class BestConstant(Controller):
+        name = f"open-loop best constant (a = {best_a * 1e3:.2f} mm, {best_f:g} Hz)"
+
+        def act(self, obs, info, t):
+            cfg = self.env.unwrapped.cfg
+            return drive_to_action(best_a, best_f, cfg.amplitude_range, cfg.frequency_range)[0]
+
+    tctrls = [BestConstant()]
+    if have_sb3 and (MODEL_THROUGHPUT / "model.zip").exists() and not args.quick:
+        p = PPOPolicy(MODEL_THROUGHPUT, "vibrogym:VibroConveyorThroughput-v0")
+        tctrls.append(p)
+    for ctrl in tctrls:
+        eps = [run_episode(tenv, ctrl, s, {}) for s in seeds]
+        thr_rows.append(dict(controller=ctrl.name,
+                             throughput=[float(np.mean(e["thr"][e["t"] > min(WARMUP, e["t"][-2])]))
+                                         for e in eps],
+                             effort=[float(np.mean(e["effort"])) for e in eps],
+                             ret=[float(np.sum(e["r"])) for e in eps]))
+
+    # 5. report
+    L = ["| scenario | controller | tracking error (%) | settling time after step (s) | "
+         "effort | return |", "|---|---|---|---|---|---|"]
+    for r in results:
+        st = "–"
+        if "settling_time" in r:
+            ok = [x for x in r["settling_time"] if math.isfinite(x)]
+            n = len(r["settling_time"])
+            st = (ms(ok, 1.0, "{:.2f}") if ok else "never") + (
+                f" ({len(ok)}/{n} settled)" if len(ok) < n else "")
+        L.append(f"| {r['scenario']} | {r['controller']} | {ms(r['tracking_error'], 100)} | "
+                 f"{st} | {ms(r['effort'], 1.0, '{:.3f}')} | {ms(r['ret'])} |")
+    L += ["", "| throughput task | discharged (kg/s) | effort | return |", "|---|---|---|---|"]
+    for r in thr_rows:
+        L.append(f"| {r['controller']} | {ms(r['throughput'], 1.0, '{:.3f}')} | "
+                 f"{ms(r['effort'], 1.0, '{:.3f}')} | {ms(r['ret'])} |")
+    L += ["", f"PI gains from the step test: K = {model.gain:.0f} (m/s)/m, tau = "
+          f"{model.time_constant:.3f} s, theta = {model.dead_time:.3f} s -> Kc = {kc:.2e} m/(m/s), "
+          f"tau_I = {tau_i:.3f} s.  Seeds: {len(seeds)} per row; ± = std over seeds.  "
+          f"Wall time of the benchmark: {time.perf_counter() - t0:.0f} s."]
+    text = "\n".join(L)
+    replace_block(out / "agents.md", "benchmark", text)
+    (out / "agents_benchmark.json").write_text(json.dumps(
+        dict(results=results, throughput=thr_rows, pi=dict(gain=model.gain, tau=model.time_constant,
+                                                            theta=model.dead_time, kc=kc,
+                                                            tau_i=tau_i)), indent=1))
+    plot_traces(traces, step_time, out / "agents_step.png")
+    if (model_dir / "monitor.csv").exists():
+        plot_learning_curve(model_dir / "monitor.csv", out / "agents_ppo_learning.png")
+    print(text)
+    return 0
+
+
+def plot_traces(traces, step_time, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True,
+                                       gridspec_kw=dict(height_ratios=(2, 1, 1)))
+    for name, ep in traces.items():
+        ax.plot(ep["t"], ep["v"] * 1e3, label=name, lw=1.3)
+        ax2.plot(ep["t"], ep["a"] * 1e3, label=name, lw=1.3)
+        ax3.plot(ep["t"], ep["f"], label=name, lw=1.3)
+    if traces:
+        ep = next(iter(traces.values()))
+        ax.step(ep["t"], ep["sp"] * 1e3, "k--", where="pre", lw=1, label="setpoint")
+    ax.axvline(WARMUP, c="0.7", lw=0.8)
+    ax.set_ylabel("V_m per interval (mm/s)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Setpoint step at {step_time:g} s (seed 0, fast preset, 40-particle bed)")
+    ax2.set_ylabel("amplitude (mm)")
+    ax3.set_ylabel("frequency (Hz)")
+    ax3.set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_learning_curve(monitor_csv, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = list(csv.DictReader(l for l in open(monitor_csv) if not l.startswith("#")))
+    if not rows:
+        return
+    r = np.array([float(x["r"]) for x in rows])
+    n = np.cumsum([int(x["l"]) for x in rows])
+    t = np.array([float(x["t"]) for x in rows])
+    k = max(1, len(r) // 30)
+    smooth = np.convolve(r, np.ones(k) / k, mode="valid")
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
+    a1.plot(n, r, ".", ms=2, c="0.7")
+    a1.plot(n[k - 1:], smooth, c="tab:blue")
+    a1.set_xlabel("env steps")
+    a1.set_ylabel("episode return")
+    a2.plot(t / 60, r, ".", ms=2, c="0.7")
+    a2.plot(t[k - 1:] / 60, smooth, c="tab:blue")
+    a2.set_xlabel("wall time (min)")
+    fig.suptitle("PPO learning curve (VibroConveyor-v0, random setpoints)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

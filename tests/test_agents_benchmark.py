@@ -1,0 +1,23 @@
+"""Smoke test of agents/benchmark.py on its --quick budget (tiny bed, short episodes):
+the table, the JSON and the step-response chart are written from real episodes of every
+controller.  The benchmark's numbers are in docs/agents.md."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_quick_benchmark_writes_table_and_chart(tmp_path):
+    res = subprocess.run([sys.executable, "agents/benchmark.py", "--quick", "--out", str(tmp_path)],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    data = json.loads((tmp_path / "agents_benchmark.json").read_text())
+    names = {r["controller"] for r in data["results"]}
+    assert {"open-loop lookup", "PI"} <= names
+    for r in data["results"]:
+        assert all(0.0 <= e < 5.0 for e in r["tracking_error"]), r
+    assert data["pi"]["gain"] > 0
+    assert (tmp_path / "agents_step.png").stat().st_size > 5000
+    assert "<!-- benchmark:begin -->" in (tmp_path / "agents.md").read_text()
