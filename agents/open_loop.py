@@ -50,7 +50,7 @@ import numpy as np
 __all__ = ["OpenLoopPolicy", "OpenLoopRecord", "OpenLoopRangeWarning", "ConstantDrive",
            "AmplitudeStaircase", "FrequencyStaircase", "Chirp", "drive_to_action"]
 
-# default ranges of the env's action map (vibrogym.env_core.EnvConfig)
+# default ranges of the env's action map (vibrogym.env.task.EnvConfig)
 DEFAULT_AMPLITUDE_RANGE = (2e-5, 3e-4)
 DEFAULT_FREQUENCY_RANGE = (40.0, 120.0)
 _LEVEL_TOL = 1e-9     # relative slack when locating t on a staircase (t_k = k*interval)
@@ -178,7 +178,7 @@ class OpenLoopPolicy:
         ``ramp_time = min(0.02, interval / 2)`` unless given, then
         ``sim.advance(interval)``.  Returns an :class:`OpenLoopRecord`.
         """
-        from vibrogym import env_core as core    # V_m over an interval: the env's definition
+        from vibrogym.env import task as core    # V_m over an interval: the env's definition
 
         interval = _positive("interval", interval)
         if duration is None:

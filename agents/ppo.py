@@ -7,7 +7,7 @@
 
 Every field of :class:`PPOArgs` is a CLI flag.  Training runs on
 ``gymnasium.make_vec(env_id, num_envs, autoreset_mode="same_step")`` through
-:class:`vibrogym.sb3_adapter.SB3VecEnv` (one batched DEM call per step for all
+:class:`vibrogym.env.sb3_adapter.SB3VecEnv` (one batched DEM call per step for all
 envs), with VecNormalize of observations and rewards as the YAML says, on the CPU
 with ``torch.set_num_threads(1)``; checkpoints and the final model are saved
 together with the VecNormalize statistics; ``monitor.csv`` (SB3 VecMonitor: episode
@@ -96,7 +96,7 @@ def _vec_env(args: PPOArgs):
     import gymnasium as gym
 
     import vibrogym  # noqa: F401
-    from vibrogym.sb3_adapter import SB3VecEnv
+    from vibrogym.env.sb3_adapter import SB3VecEnv
     return SB3VecEnv(gym.make_vec(f"vibrogym:{args.env_id.split(':')[-1]}",
                                   num_envs=args.num_envs, autoreset_mode="same_step",
                                   **args.env_config()))
@@ -183,27 +183,23 @@ def evaluate(args: PPOArgs) -> dict:
 
 def _train_job(args: PPOArgs) -> dict:
     """One training job on a Dask worker (numba kept to the worker's one thread)."""
-    from vibrogym.sweep import _limit_numba_threads
-    _limit_numba_threads()
+    from vibrogym.studies.engine import limit_numba_threads
+    limit_numba_threads()
     return train(args)
 
 
 def train_many(args: PPOArgs) -> list[dict]:
     """One training job per seed of ``args.seeds``, into ``OUT/seed_<k>``, on a local Dask
     cluster (``workers``) or the scheduler at ``address``."""
-    from vibrogym.sweep import _connect, default_workers, parse_seeds
+    from vibrogym.studies.engine import dask_client, default_workers
+    from vibrogym.studies.sweep import parse_seeds
     seeds = parse_seeds(args.seeds)
     jobs = [dataclasses.replace(args, seed=k, seeds="", progress=False,
                                 out=str(Path(args.out) / f"seed_{k}")) for k in seeds]
     n = min(len(jobs), args.workers or default_workers())
-    client, cluster = _connect(n, args.address or None)
-    try:
+    with dask_client(n, args.address or None) as client:
         futures = client.map(_train_job, jobs, pure=False)
         return [f.result() for f in futures]
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def main(argv=None) -> int:

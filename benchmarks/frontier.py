@@ -48,9 +48,9 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
-from vibrogym.docs_blocks import replace_block             # noqa: E402
+from vibrogym.studies.docs_blocks import replace_block             # noqa: E402
 from vibrogym.scene import load_scene                     # noqa: E402
-from vibrogym.sweep import make_grid, read_results, run_sweep  # noqa: E402
+from vibrogym.studies.sweep import make_grid, read_results, run_sweep  # noqa: E402
 
 PAPER = load_scene("paper")
 FLAT_RATIOS = (1.0, 0.64)
@@ -153,8 +153,8 @@ def frontier_points(quick: bool = False, settings=None):
     return points, where
 
 
-def _row_key(row):
-    from vibrogym.sweep import _row_key as key
+def row_key(row):
+    from vibrogym.studies.sweep import row_key as key
     return key(row)
 
 
@@ -162,7 +162,7 @@ def collect(rows, where):
     """{setting: {(p, a): dict(v, spread, cost, n, unstable)}} from the sweep rows."""
     out = {}
     for r in rows:
-        k = _row_key(r)
+        k = row_key(r)
         if k not in where:
             continue
         name, p, a = where[k]

@@ -3,7 +3,7 @@
     python benchmarks/speed.py            # full run (a few minutes)
     python benchmarks/speed.py --quick    # two sizes, no compile-time probe
 
-Same as ``vibrogym bench``; the code is in ``vibrogym/bench.py``.
+Same as ``vibrogym bench``; the code is in ``vibrogym/studies/bench.py``.
 """
 import sys
 

@@ -12,7 +12,7 @@ Four studies, each classifying runs as *stable* (no guard trip, accurate), *inac
    Inaccurate: the restitution a head-on pair impact realises at that dt is more than
    2 % off e_pp = 0.62 (an analytic target).
 2. **Contact solver down to p = 0.1.**  Random overlapping pairs against the
-   brute-force overlap of :mod:`vibrogym.reference`: worst error / minor semi-axis,
+   brute-force overlap of :mod:`vibrogym.studies.reference`: worst error / minor semi-axis,
    converged fraction, iterations (cold solve) and fallbacks.
 3. **High amplitudes / frequencies** at the default dt of paper stiffness, the ``fast``
    preset, /100 and /1000, p = 0.64 bed, a = 0.02 ... 2 mm, f = 20 ... 300 Hz, 0.2 s.
@@ -115,7 +115,7 @@ def integrator_map(quick=False):
 
 def solver_map(quick=False):
     from vibrogym.dem.geometry import ellipse_normal
-    from vibrogym.reference import brute_overlap, random_overlapping_pairs
+    from vibrogym.studies.reference import brute_overlap, random_overlapping_pairs
 
     flats = (1.0, 0.2) if quick else (1.0, 0.8, 0.6, 0.4, 0.3, 0.2, 0.15, 0.1)
     n = 5 if quick else 120
@@ -262,7 +262,7 @@ def charts(res, path):
                    edgecolors="k", linewidths=0.3)
     for s, mk in markers.items():
         ax.scatter([], [], c="w", edgecolors="k", marker=mk, label=s)
-    from vibrogym.env_core import EnvConfig
+    from vibrogym.env.task import EnvConfig
     cfg = EnvConfig()
     (alo, ahi), (flo, fhi) = cfg.amplitude_range, cfg.frequency_range
     ax.add_patch(plt.Rectangle((flo, alo * 1e3), fhi - flo, (ahi - alo) * 1e3, fill=False,
@@ -333,7 +333,7 @@ def tables(res) -> str:
     L_ += ["", "#### 3. Drive range (p = 0.64 bed, default dt)", "",
            "| contacts | stable | inaccurate (overlap > 5 % b) | unstable | largest overlap / b inside the env's action range |",
            "|---|---|---|---|---|"]
-    from vibrogym.env_core import EnvConfig
+    from vibrogym.env.task import EnvConfig
     cfg = EnvConfig()
     (alo, ahi), (flo, fhi) = cfg.amplitude_range, cfg.frequency_range
     rows = res["drive"]
@@ -364,7 +364,7 @@ def tables(res) -> str:
 
 def run(args) -> dict:
     import json
-    from vibrogym.docs_blocks import replace_block
+    from vibrogym.studies.docs_blocks import replace_block
 
     quick = args.quick
     res = {}

@@ -5,7 +5,7 @@
     python benchmarks/theory_report.py map --png docs/theory_multistability.png   # ~5.5 min
     python benchmarks/theory_report.py chaotic
 
-The model and the DEM runner are in ``vibrogym/theory.py``.
+The model and the DEM runner are in ``vibrogym/theory/model.py``.
 """
 import math
 

@@ -1,4 +1,4 @@
-"""Smoke test of agents/benchmark.py on its --quick budget (tiny bed, short episodes):
+"""Smoke test of benchmarks/agents_benchmark.py on its --quick budget (tiny bed, short episodes):
 the table, the JSON and the step-response chart are written from real episodes of every
 controller.  The benchmark's numbers are in docs/agents.md."""
 import json
@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_quick_benchmark_writes_table_and_chart(tmp_path):
-    res = subprocess.run([sys.executable, "agents/benchmark.py", "--quick", "--out", str(tmp_path)],
+    res = subprocess.run([sys.executable, "benchmarks/agents_benchmark.py", "--quick", "--out", str(tmp_path)],
                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     data = json.loads((tmp_path / "agents_benchmark.json").read_text())

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import vibrogym  # noqa: F401  (registers the envs)
-from vibrogym import env_core as core
-from vibrogym.conveyor_env import FrameRenderer, VibroConveyorEnv
+from vibrogym.env import task as core
+from vibrogym.env.conveyor_env import FrameRenderer, VibroConveyorEnv
 
 SMALL = dict(n_particles=10, stiffness_scale=100.0, control_interval=0.01)
 # a short recirculating trough with a few particles: discharges within a few steps
@@ -48,7 +48,7 @@ def test_ids_are_registered_with_entry_point_and_episode_length():
     for env_id, task in (("VibroConveyor-v0", "setpoint"),
                          ("VibroConveyorThroughput-v0", "throughput")):
         spec = gym.spec(env_id)
-        assert spec.entry_point == "vibrogym.conveyor_env:VibroConveyorEnv"
+        assert spec.entry_point == "vibrogym.env.conveyor_env:VibroConveyorEnv"
         assert spec.max_episode_steps == 100
         assert spec.kwargs["task"] == task
 

@@ -13,8 +13,8 @@ import pytest
 
 from vibrogym.dem.geometry import ellipse_normal, line_contact, pair_contact
 
-from vibrogym.reference import boundary, brute_overlap
-from vibrogym.reference import random_overlapping_pairs as _pairs
+from vibrogym.studies.reference import boundary, brute_overlap
+from vibrogym.studies.reference import random_overlapping_pairs as _pairs
 
 
 def random_overlapping_pairs(n, seed, flat_ratio_range=(0.3, 1.0)):

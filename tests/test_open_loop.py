@@ -15,7 +15,7 @@ import pytest
 import vibrogym as vg
 from agents.open_loop import (AmplitudeStaircase, Chirp, ConstantDrive, FrequencyStaircase,
                               OpenLoopRangeWarning, drive_to_action)
-from vibrogym import env_core as core
+from vibrogym.env import task as core
 
 SOFT = dict(n_particles=8, stiffness_pp=5.8e4, stiffness_pw=1.15e5)
 ENV = dict(n_particles=8, stiffness_scale=100.0, control_interval=0.01)

@@ -1,4 +1,4 @@
-"""Smoke test of agents/reproduce_paper.py: the whole pipeline on its --quick budget.
+"""Smoke test of benchmarks/reproduce_paper.py: the whole pipeline on its --quick budget.
 
 Asserts that every figure and table is written and that the sweep CSVs hold real,
 finite, resumable rows (a rerun runs nothing).  The physics of the figures is not
@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _load():
     spec = importlib.util.spec_from_file_location("reproduce_paper",
-                                                  ROOT / "agents" / "reproduce_paper.py")
+                                                  ROOT / "benchmarks" / "reproduce_paper.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod

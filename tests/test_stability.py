@@ -17,7 +17,7 @@ import pytest
 
 import vibrogym as vg
 from vibrogym.contact_params import auto_dt
-from vibrogym.env_core import EnvConfig
+from vibrogym.env.task import EnvConfig
 from vibrogym.fidelity import available_fidelities, load_fidelity
 
 

@@ -1,4 +1,4 @@
-"""``vibrogym sweep`` (vibrogym/sweep.py): grid parsing, a real 2-worker Dask cluster, resume.
+"""``vibrogym sweep`` (vibrogym/studies/sweep.py): grid parsing, a real 2-worker Dask cluster, resume.
 
 The cluster is a real ``LocalCluster`` of 2 single-threaded worker processes,
 made by the same helper the sweep uses when no ``--address`` is given; the sweep
@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 from dask.distributed import Client
 
-from vibrogym import sweep as S
+from vibrogym.studies import sweep as S
+from vibrogym.studies.engine import start_local_cluster
 from vibrogym.theory import throw_number
 
 REPO = Path(__file__).resolve().parent.parent
@@ -34,7 +35,7 @@ def tiny_grid():
 @pytest.fixture(scope="module")
 def cluster():
     before = os.environ.get("NUMBA_NUM_THREADS")
-    c = S.start_local_cluster(2)
+    c = start_local_cluster(2)
     assert os.environ.get("NUMBA_NUM_THREADS") == before    # this process is left alone
     yield c
     c.close()
@@ -110,7 +111,7 @@ def test_sweep_writes_one_row_per_point(swept):
     assert tuple(header) == S.COLUMNS
     rows = S.read_results(out)
     assert len(rows) == 4
-    assert {S._row_key({k: str(v) for k, v in r.items()}) for r in rows} == {p.key() for p in pts}
+    assert {S.row_key({k: str(v) for k, v in r.items()}) for r in rows} == {p.key() for p in pts}
     for r in rows:
         assert r["status"] == "ok" and r["scene"] == "periodic"
         assert json.loads(r["overrides"]) == OVR and r["n_particles"] == 8
@@ -131,7 +132,7 @@ def test_rerun_adds_nothing_and_runs_nothing(swept, cluster, monkeypatch):
         raise AssertionError("a finished sweep must not run or start anything")
 
     monkeypatch.setattr(S, "run_point", forbidden)
-    monkeypatch.setattr(S, "_run_dask", forbidden)
+    monkeypatch.setattr(S, "map_unordered", forbidden)
     again = S.run_sweep(pts, out, address=cluster.scheduler_address, progress=False)
     assert (again.run, again.skipped) == (0, 4)
     assert out.read_text() == text
@@ -139,7 +140,7 @@ def test_rerun_adds_nothing_and_runs_nothing(swept, cluster, monkeypatch):
 
 def test_cluster_result_equals_the_same_point_run_in_process(swept):
     pts, out, _summary, _text = swept
-    rows = {S._row_key({k: str(v) for k, v in r.items()}): r for r in S.read_results(out)}
+    rows = {S.row_key({k: str(v) for k, v in r.items()}): r for r in S.read_results(out)}
     p = pts[3]                                  # a = 1.5e-4, seed 1
     here = S.run_point(p)
     there = rows[p.key()]

@@ -5,7 +5,7 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import vibrogym  # noqa: F401  (registers the ids)
-from vibrogym.vector_env import VibroConveyorVectorEnv
+from vibrogym.env.vector_env import VibroConveyorVectorEnv
 
 KW = dict(n_particles=8, stiffness_scale=100.0, control_interval=0.02)
 
@@ -86,7 +86,7 @@ def test_sb3_adapter_trains_ppo_for_a_few_steps():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3 import PPO
 
-    from vibrogym.sb3_adapter import SB3VecEnv
+    from vibrogym.env.sb3_adapter import SB3VecEnv
     venv = SB3VecEnv(gym.make_vec("vibrogym:VibroConveyor-v0", num_envs=2, max_episode_steps=5,
                                   autoreset_mode="same_step", **KW))
     model = PPO("MlpPolicy", venv, n_steps=8, batch_size=8, n_epochs=1, seed=0, verbose=0)

@@ -15,4 +15,4 @@ from .simulation import MeasureResult, PileStats, Simulation
 __all__ = ["Scene", "load_scene", "available_scenes", "Simulation", "MeasureResult", "PileStats",
            "SimulationUnstable"]
 __version__ = "0.1.0"
-from . import registration as _registration  # noqa: F401,E402  (registers the Gymnasium envs)
+from .env import registration as _registration  # noqa: F401,E402  (registers the Gymnasium envs)

@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser(
         "bench", help="measure kernel speed (particle-steps/s) and compile time",
         description="Speed benchmark of the DEM kernels on a periodic bed at the paper's "
-                    "contact parameters; see vibrogym/bench.py.")
+                    "contact parameters; see vibrogym/studies/bench.py.")
     bench.add_argument("--quick", action="store_true",
                        help="n in {105, 420}, p in {1, 0.64}, B in {1, 2}, no compile probe")
     bench.add_argument("--markdown", metavar="MD", default=None,
@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_bench(args) -> int:
-    from . import bench as B
+    from .studies import bench as B
     if args.quick:
         result = B.run_benchmark(flat_ratios=(1.0, 0.64), counts=(105, 420), batch_worlds=(1, 2),
                                  compile_time=False, particle_steps=2e6)
@@ -187,7 +187,7 @@ def _cmd_bench(args) -> int:
 
 # ------------------------------------------------------------------- sweep
 def _cmd_sweep(args) -> int:
-    from . import sweep as S
+    from .studies import sweep as S
 
     if args.workers is not None and args.workers < 0:
         raise _InputError(f"workers = {args.workers!r} is invalid: must be an integer >= 0")
@@ -280,7 +280,7 @@ def _cmd_run(args) -> int:
 
     plot_path = None
     if args.plot:
-        from .plotting import save_flow_pattern
+        from .picture import save_flow_pattern
         title = (f"{scene.name}: p = {scene.flat_ratio:g}, A = {amplitude * 1e3:g} mm, "
                  f"f = {frequency:g} Hz, beta = {angle:g} deg, t = {sim.time:.3f} s, "
                  f"V_m = {res.conveying_velocity * 1e3:.2f} mm/s")

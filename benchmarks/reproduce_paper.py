@@ -2,10 +2,10 @@
 
 One command regenerates every figure and table of ``docs/reproduction.md``::
 
-    python agents/reproduce_paper.py            # full budget, writes docs/repro_*
-    python agents/reproduce_paper.py --quick    # smoke run, tiny budget (~15 s, temp dir)
+    python benchmarks/reproduce_paper.py            # full budget, writes docs/repro_*
+    python benchmarks/reproduce_paper.py --quick    # smoke run, tiny budget (~15 s, temp dir)
 
-What it runs (all points through :mod:`vibrogym.sweep`, resumable CSVs, a local
+What it runs (all points through :mod:`vibrogym.studies.sweep`, resumable CSVs, a local
 Dask cluster of ``--workers`` processes, default 2):
 
 * ``repro_fig6_paper.csv``    -- paper pile, V_m(a) for p = 1, 0.81, 0.64 (Fig. 6)
@@ -46,10 +46,10 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from vibrogym import sweep  # noqa: E402
+from vibrogym.studies import sweep  # noqa: E402
 from vibrogym.theory import throw_number  # noqa: E402
 
-from agents.repro_figures import (BETA0, F0, _ok, _read_csv, _write_csv,  # noqa: E402,F401
+from benchmarks.repro_figures import (BETA0, F0, ok_rows, read_csv, write_csv,  # noqa: E402,F401
                                    aggregate, fig5, fig6, fig7, fig_beta)
 
 MU_PW, E_PW = 0.25, 0.76
@@ -143,7 +143,7 @@ def rotation_probe(job: tuple) -> dict:
 def rotation_table(out: Path, b: dict, workers: int) -> list[dict]:
     path = out / "repro_rotation.csv"
     if path.exists():
-        rows = _read_csv(path)
+        rows = read_csv(path)
         if rows and rows[0]["measure"] == b["rot_measure"] and len(rows) == 2 * len(
                 b["flats"].split(",")):
             return rows
@@ -154,7 +154,7 @@ def rotation_table(out: Path, b: dict, workers: int) -> list[dict]:
             rows = list(ex.map(rotation_probe, jobs))
     else:
         rows = [rotation_probe(j) for j in jobs]
-    _write_csv(path, rows)
+    write_csv(path, rows)
     return rows
 
 
@@ -171,7 +171,7 @@ def theory_table(out: Path, b: dict, workers: int) -> list[dict]:
     path = out / "repro_theory.csv"
     n = b["theory_n"]
     if path.exists():
-        rows = _read_csv(path)
+        rows = read_csv(path)
         if len(rows) == 4 * n:
             return rows
     pt, pa = b["theory_periods"]
@@ -184,7 +184,7 @@ def theory_table(out: Path, b: dict, workers: int) -> list[dict]:
             rows = list(ex.map(_theory_one, jobs))
     else:
         rows = [_theory_one(j) for j in jobs]
-    _write_csv(path, rows)
+    write_csv(path, rows)
     return rows
 
 
@@ -268,7 +268,7 @@ def spreading(out: Path) -> str:
     """Pile spreading at the end of the window from the sweep columns (mm)."""
     L = ["== pile spreading at the end of the window (sweep columns, mean over seeds, mm)"]
     for scene in ("paper", "periodic"):
-        rows = _ok(out / f"repro_fig6_{scene}.csv")
+        rows = ok_rows(out / f"repro_fig6_{scene}.csv")
         for col in ("pile_spread_x", "pile_centroid_x", "pile_height", "pile_in_flight_fraction"):
             agg = aggregate(rows, ("flat_ratio",), "amplitude", col)
             for (p,), (xs, m, s, n) in sorted(agg.items(), reverse=True):
@@ -284,7 +284,7 @@ def make_figures(out: Path, b: dict) -> None:
     f6 = fig6(out, theory)
     f7 = fig7(out, theory)
     fb = fig_beta(out, theory)
-    rot = _read_csv(out / "repro_rotation.csv") if (out / "repro_rotation.csv").exists() else []
+    rot = read_csv(out / "repro_rotation.csv") if (out / "repro_rotation.csv").exists() else []
     f5 = fig5(out, b)
     text = summary(f6, f7, fb, rot, f5) + "\n" + spreading(out)
     print(text)

@@ -46,7 +46,7 @@ Public API: :func:`throw_number`, :func:`conveying_velocity` (-> :class:`TheoryR
 flies one period, -> :class:`BouncingOrbit`), and :func:`dem_conveying_velocity`, the
 matching one-particle DEM measurement.  ``benchmarks/theory_report.py`` regenerates
 the tables and the figure of ``docs/theory.md``; the solver itself is in
-``vibrogym.theory_solver``.
+``vibrogym.theory.solver``.
 """
 from __future__ import annotations
 
@@ -59,7 +59,7 @@ __all__ = ["TheoryResult", "BlockTrajectory", "MultistabilityResult", "BouncingO
            "throw_number", "conveying_velocity", "simulate_block", "multistability_scan",
            "bouncing_orbit", "dem_conveying_velocity", "default_starts"]
 
-from .theory_solver import BACKWARD, FLIGHT, FORWARD, MAX_ORBIT, _params, _pos, _Solver
+from .solver import BACKWARD, FLIGHT, FORWARD, MAX_ORBIT, block_params, segment_position, BlockSolver
 
 
 def throw_number(amplitude: float, frequency: float, angle_deg: float,
@@ -136,12 +136,12 @@ def simulate_block(amplitude, frequency, angle_deg, mu, restitution, trough_angl
     ``phase`` with relative velocity u along and v >= 0 normal to the floor (v > 0: it
     takes off); default (0, 0, 0), at rest on the floor at phase 0.
     """
-    p = _params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, gravity,
+    p = block_params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, gravity,
                 chatter_threshold)
     phase, u, v = (0.0, 0.0, 0.0) if initial is None else (float(c) for c in initial)
     if v < 0:
         raise ValueError(f"initial normal velocity {v!r} is invalid: must be >= 0 (m/s)")
-    disp, section, times, impacts = _Solver(p, phase, u, v).run(int(periods))
+    disp, section, times, impacts = BlockSolver(p, phase, u, v).run(int(periods))
     return BlockTrajectory(p.T, disp, section, times, impacts)
 
 
@@ -274,7 +274,7 @@ def bouncing_orbit(amplitude: float, frequency: float, angle_deg: float, mu: flo
     is not -- run :func:`conveying_velocity` with ``initial=(launch_phase, 0,
     launch_velocity)`` to see whether the orbit attracts.
     """
-    p = _params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, gravity, 1e-6)
+    p = block_params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, gravity, 1e-6)
     if p.ay <= 0.0 or abs(p.gt) > p.mu * p.gn:
         return None
     v0 = p.e * p.gn * p.T / (1.0 + p.e)
@@ -283,7 +283,7 @@ def bouncing_orbit(amplitude: float, frequency: float, angle_deg: float, mu: flo
         return None
     phi0 = math.acos(c)
     tau = np.linspace(0.0, p.T, 2001)[1:-1]
-    if np.any(_pos(tau, 0.0, v0, -p.gn, p.ay, p.w, phi0) <= 0.0):
+    if np.any(segment_position(tau, 0.0, v0, -p.gn, p.ay, p.w, phi0) <= 0.0):
         return None
     return BouncingOrbit(float(p.ax / p.w * c - 0.5 * p.gt * p.T), phi0, v0,
                          math.pi * (1.0 - p.e) / (1.0 + p.e))
@@ -312,9 +312,9 @@ def dem_conveying_velocity(amplitude: float, frequency: float, angle_deg: float,
     :func:`simulate_block`: after the ramp the block is put on the floor at that drive
     phase with that velocity relative to the trough.
     """
-    from .dem.drive import drive_phase
-    from .scene import load_scene
-    from .simulation import DEFAULT_RAMP_TIME, Simulation
+    from ..dem.drive import drive_phase
+    from ..scene import load_scene
+    from ..simulation import DEFAULT_RAMP_TIME, Simulation
     changes = dict(DEM_FRICTION)
     changes.update(scene_changes)
     sc = load_scene("single").replace(restitution_pw=restitution, friction_pw=mu,

@@ -1,4 +1,4 @@
-"""Figures and CSV helpers of the paper reproduction (``agents/reproduce_paper.py``).
+"""Figures and CSV helpers of the paper reproduction (``benchmarks/reproduce_paper.py``).
 
 Owns the drawing of Figs. 5-7 and V_m against the drive angle from the sweep CSVs
 (throw-number axes, hopping shading, theory overlay) and Fig. 5's flow-pattern run.
@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from vibrogym import sweep  # noqa: E402
+from vibrogym.studies import sweep  # noqa: E402
 from vibrogym.theory import throw_number  # noqa: E402
 
 G = 9.81
@@ -24,7 +24,7 @@ F0 = 100.0            # Hz, T = 0.01 s
 BETA0 = 30.0          # deg, drive angle of Figs. 6 and 7
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
+def write_csv(path: Path, rows: list[dict]) -> None:
     with open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -32,7 +32,7 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
             w.writerow({k: repr(v) if isinstance(v, float) else v for k, v in r.items()})
 
 
-def _read_csv(path: Path) -> list[dict]:
+def read_csv(path: Path) -> list[dict]:
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     out = []
@@ -47,12 +47,12 @@ def _read_csv(path: Path) -> list[dict]:
     return out
 
 
-def _ok(path: Path) -> list[dict]:
+def ok_rows(path: Path) -> list[dict]:
     if not path.exists():
         return []
     last = {}
     for r in sweep.read_results(path):          # the last row of a key wins
-        last[sweep._row_key(r)] = r
+        last[sweep.row_key(r)] = r
     return [r for r in last.values() if r["status"] == "ok"]
 
 
@@ -102,7 +102,7 @@ def fig5(out: Path, b: dict) -> list[dict]:
     from matplotlib.animation import PillowWriter
 
     import vibrogym as vg
-    from vibrogym.plotting import draw_scene, save_flow_pattern
+    from vibrogym.picture import draw_scene, save_flow_pattern
 
     angles = (20.0, 45.0)
     flats = b["fig5_flats"]
@@ -169,7 +169,7 @@ def fig5(out: Path, b: dict) -> list[dict]:
     fig.tight_layout()
     fig.savefig(out / "repro_fig5.png", dpi=110)
     plt.close(fig)
-    _write_csv(out / "repro_fig5.csv", rows)
+    write_csv(out / "repro_fig5.csv", rows)
     return rows
 
 
@@ -185,7 +185,7 @@ def fig6(out: Path, theory: list[dict]) -> dict:
     for ax, scene, label in zip(axes, ("paper", "periodic"),
                                 ("paper pile (105 particles at the left wall)",
                                  "periodic bed (40 particles, 10 diameters)")):
-        agg = aggregate(_ok(out / f"repro_fig6_{scene}.csv"), ("flat_ratio",), "amplitude")
+        agg = aggregate(ok_rows(out / f"repro_fig6_{scene}.csv"), ("flat_ratio",), "amplitude")
         res[scene] = agg
         _shade_hop(ax, F0)
         for (p,), (xs, m, s, n) in sorted(agg.items(), reverse=True):
@@ -215,9 +215,9 @@ def fig7(out: Path, theory: list[dict]) -> dict:
     fig, axes = plt.subplots(2, 2, figsize=(12, 8.4))
     res = {}
     for row, scene in enumerate(("paper", "periodic")):
-        rows = [r for r in _ok(out / f"repro_fig6_{scene}.csv")
+        rows = [r for r in ok_rows(out / f"repro_fig6_{scene}.csv")
                 if r["flat_ratio"] == 1.0 and r["amplitude"] > 0]
-        rows += _ok(out / ("repro_fig7.csv" if scene == "paper" else "repro_fig7_periodic.csv"))
+        rows += ok_rows(out / ("repro_fig7.csv" if scene == "paper" else "repro_fig7_periodic.csv"))
         agg = aggregate(rows, ("period",), "amplitude")
         res[scene] = agg
         ax_a, ax_g = axes[row]
@@ -261,7 +261,7 @@ def fig_beta(out: Path, theory: list[dict]) -> dict:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = _ok(out / "repro_beta.csv") + _ok(out / "repro_beta_p064.csv")
+    rows = ok_rows(out / "repro_beta.csv") + ok_rows(out / "repro_beta_p064.csv")
     agg = aggregate(rows, ("flat_ratio",), "angle_deg")
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
     w2 = (2 * math.pi * F0) ** 2 * 1e-4 / G

@@ -2,7 +2,8 @@
 
 This module owns ``vibrogym sweep``: the grid (amplitude x frequency or period x
 drive angle x flat ratio x seed, on one scene with ``--set`` overrides), the
-one-point job, the CSV it appends to and the engine that runs the jobs.
+one-point job and the CSV it appends to; the jobs run on the Dask engine of
+:mod:`vibrogym.studies.engine`.
 
 One point is ``Simulation(scene.replace(flat_ratio=p), seed)`` -> ``set_drive(a, f,
 beta)`` -> ``advance(settle)`` -> ``measure(duration)`` (:func:`run_point`), giving
@@ -10,16 +11,15 @@ one CSV row (:data:`COLUMNS`).  Rows are appended and flushed as points finish;
 a rerun skips the points already in the file, keyed by the grid coordinates,
 the scene, the overrides and the settle / measure durations (:meth:`SweepPoint.key`).
 
-Engine: Dask distributed.  By default a ``LocalCluster`` of ``workers`` processes
-(one thread each, ``NUMBA_NUM_THREADS=1`` so the workers do not oversubscribe
-the cores; the numba cache on disk means each worker loads, not compiles, the
-kernels); with ``address`` the sweep joins a running scheduler
-(``dask scheduler`` + ``dask worker ...`` elsewhere; the workers need vibrogym
-installed).  ``workers=0`` runs the points in this process without Dask.
+Engine (:mod:`vibrogym.studies.engine`): by default a Dask ``LocalCluster`` of
+``workers`` single-threaded processes (the numba cache on disk means each worker
+loads, not compiles, the kernels); with ``address`` the sweep joins a running
+scheduler.  ``workers=0`` runs the points in this process without Dask.
 See docs/sweep.md.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
 import json
@@ -33,12 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SimulationUnstable
-from .scene import Scene
+from ..errors import SimulationUnstable
+from ..scene import Scene
+from .engine import dask_client, default_workers, limit_numba_threads, map_unordered
 
 __all__ = ["SweepPoint", "SweepSummary", "COLUMNS", "KEY_COLUMNS", "parse_values",
-           "parse_seeds", "make_grid", "pending", "run_point", "run_sweep", "read_results",
-           "start_local_cluster", "WORKER_ENV", "default_workers"]
+           "parse_seeds", "make_grid", "pending", "run_point", "run_sweep", "read_results", "row_key"]
 
 KEY_COLUMNS = ("scene", "overrides", "amplitude", "frequency", "angle_deg", "flat_ratio", "seed",
                "settle", "duration")
@@ -49,10 +49,6 @@ COLUMNS = KEY_COLUMNS[:4] + ("period",) + KEY_COLUMNS[4:] + (
     "n_particles", "dt", "steps", "build_time_s", "wall_time_s", "worker", "error")
 _INT_COLUMNS = ("seed", "n_measured", "n_discharged", "pile_n_active", "n_particles", "steps")
 _STR_COLUMNS = ("scene", "overrides", "status", "worker", "error")
-CONNECT_TIMEOUT = 20.0     # s, to reach the scheduler given by --address
-# environment of every local worker process, set before it starts (numba reads it on import)
-WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-              "OPENBLAS_NUM_THREADS": "1"}
 
 
 # ------------------------------------------------------------------ grid
@@ -161,7 +157,8 @@ class SweepPoint:
                 "settle": self.settle, "duration": self.duration}
 
 
-def _row_key(row: dict) -> tuple:
+def row_key(row: dict) -> tuple:
+    """The key of a CSV row (as read back): equal to :meth:`SweepPoint.key` of its point."""
     return (row["scene"], row["overrides"], _canon(row["amplitude"]), _canon(row["frequency"]),
             _canon(row["angle_deg"]), _canon(row["flat_ratio"]), str(int(row["seed"])),
             _canon(row["settle"]), _canon(row["duration"]))
@@ -183,7 +180,7 @@ def make_grid(scene: str = "paper", overrides: dict | None = None, amplitudes=(1
     ``flat_ratios`` default: the scene's.  Order: flat ratio, angle, frequency,
     amplitude, seed (seeds innermost).
     """
-    from .scene import load_scene
+    from ..scene import load_scene
 
     overrides = dict(overrides or {})
     if flat_ratios is not None and "flat_ratio" in overrides:
@@ -220,20 +217,6 @@ def make_grid(scene: str = "paper", overrides: dict | None = None, amplitudes=(1
 
 
 # ------------------------------------------------------------ one point
-def _limit_numba_threads() -> None:
-    """Inside a Dask worker: keep this task's numba parallel regions to one thread
-    (covers clusters started without WORKER_ENV)."""
-    if "distributed" not in sys.modules:
-        return
-    try:
-        from distributed import get_worker
-        get_worker()
-    except (ImportError, ValueError):
-        return
-    import numba
-    numba.set_num_threads(1)
-
-
 def run_point(point: SweepPoint) -> dict:
     """Run one grid point and return its CSV row (a dict over :data:`COLUMNS`).
 
@@ -241,10 +224,10 @@ def run_point(point: SweepPoint) -> dict:
     and the message in ``error`` (NaN results) instead of stopping the sweep;
     any other exception propagates.
     """
-    from .simulation import Simulation
-    from .theory import throw_number
+    from ..simulation import Simulation
+    from ..theory import throw_number
 
-    _limit_numba_threads()
+    limit_numba_threads()
     t0 = time.perf_counter()
     sc = point.scene
     row = dict.fromkeys(COLUMNS, "")
@@ -335,34 +318,6 @@ def read_results(path) -> list[dict]:
     return [_typed(r) for r in rows]
 
 
-# --------------------------------------------------------------- engine
-def default_workers() -> int:
-    """The cores this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:    # pragma: no cover  (macOS, Windows)
-        return os.cpu_count() or 1
-
-
-def start_local_cluster(workers: int | None = None, **kwargs):
-    """A Dask ``LocalCluster`` of ``workers`` single-threaded processes with :data:`WORKER_ENV`.
-
-    ``NUMBA_NUM_THREADS=1`` etc. are passed as the workers' environment (set in
-    each worker process before it imports numba), not in this process.
-    """
-    import logging
-
-    from dask.distributed import LocalCluster
-
-    n = default_workers() if workers is None else int(workers)
-    if n < 1:
-        raise ValueError(f"workers = {workers!r} is invalid: must be an integer >= 1")
-    opts = dict(n_workers=n, threads_per_worker=1, processes=True, env=dict(WORKER_ENV),
-                dashboard_address=None, silence_logs=logging.WARNING)
-    opts.update(kwargs)
-    return LocalCluster(**opts)
-
-
 @dataclass
 class SweepSummary:
     """What :func:`run_sweep` did."""
@@ -382,7 +337,7 @@ def pending(points: list[SweepPoint], path, retry_failed: bool = False) -> list[
     """The points not yet in the CSV at ``path`` (with ``retry_failed``: not yet ``ok``),
     in grid order, duplicates dropped."""
     _header, rows = _read_raw(Path(path))
-    seen = {_row_key(r) for r in rows if not retry_failed or r.get("status") == "ok"}
+    seen = {row_key(r) for r in rows if not retry_failed or r.get("status") == "ok"}
     todo = []
     for p in points:
         if p.key() not in seen:
@@ -426,11 +381,12 @@ def run_sweep(points: list[SweepPoint], path, workers: int | None = None,
         return SweepSummary(str(path), len(points), skipped, 0, 0,
                             time.perf_counter() - t0, engine)
     use_dask = bool(address) or n_workers > 0
-    client, cluster = _connect(min(n_workers, len(todo)), address) if use_dask else (None, None)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    bar = tqdm(total=len(todo), desc="sweep", unit="point", disable=not progress,
-               file=sys.stderr)
-    try:
+    with contextlib.ExitStack() as stack:
+        client = stack.enter_context(dask_client(min(n_workers, len(todo)), address)) \
+            if use_dask else None
+        path.parent.mkdir(parents=True, exist_ok=True)
+        bar = stack.enter_context(tqdm(total=len(todo), desc="sweep", unit="point",
+                                       disable=not progress, file=sys.stderr))
         with open(path, "a", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=header or list(COLUMNS),
                                     extrasaction="ignore", restval="")
@@ -452,52 +408,8 @@ def run_sweep(points: list[SweepPoint], path, workers: int | None = None,
                                     refresh=False)
                 bar.update(1)
 
-            if use_dask:
-                _run_dask(client, todo, write)
-            else:
-                for p in todo:
-                    write(run_point(p))
-    finally:
-        bar.close()
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+            rows = map_unordered(client, run_point, todo) if use_dask else map(run_point, todo)
+            for row in rows:
+                write(row)
     return SweepSummary(str(path), len(points), skipped, len(todo), unstable,
                         time.perf_counter() - t0, engine)
-
-
-def _connect(n_workers: int, address: str | None):
-    """(client, cluster): a client of the scheduler at ``address``, or of a new local
-    cluster of ``n_workers`` processes (then ``cluster`` is it, else None)."""
-    try:
-        from dask.distributed import Client
-    except ImportError:   # pragma: no cover
-        raise ValueError("the sweep engine needs Dask: pip install 'vibrogym[sweep]' "
-                         "(or run in-process with --workers 0)") from None
-    if address:
-        try:
-            return Client(address, timeout=CONNECT_TIMEOUT), None
-        except (OSError, TimeoutError) as exc:
-            raise ValueError(f"address = {address!r} is invalid: no Dask scheduler answered "
-                             f"there within {CONNECT_TIMEOUT:g} s ({exc})") from None
-    cluster = start_local_cluster(n_workers)
-    try:
-        return Client(cluster), cluster
-    except BaseException:
-        cluster.close()
-        raise
-
-
-def _run_dask(client, todo: list[SweepPoint], write) -> None:
-    """Submit every point as a future; write each row as its future completes."""
-    from dask.distributed import as_completed
-
-    futures = []
-    try:
-        futures = client.map(run_point, todo, pure=False)
-        for fut in as_completed(futures):
-            write(fut.result())
-    finally:
-        for fut in futures:
-            fut.cancel()

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scene import Scene
-from .simulation import REST_SPEED, Simulation
+from ..scene import Scene
+from ..simulation import REST_SPEED, Simulation
 
 # scene fields that do not change the particles' shapes, number or the trough's geometry:
 # a pile settled with other values of these is a good start for settling a new one

@@ -1,7 +1,7 @@
 """The controller benchmark of docs/agents.md: open-loop lookup, PI and PPO on the same tasks.
 
-    python agents/benchmark.py                    # ~10 min on 2 cores; writes docs/agents_*
-    python agents/benchmark.py --quick --out /tmp/b   # smoke run (tiny budget)
+    python benchmarks/agents_benchmark.py                    # ~10 min on 2 cores; writes docs/agents_*
+    python benchmarks/agents_benchmark.py --quick --out /tmp/b   # smoke run (tiny budget)
 
 Environment: ``VibroConveyor-v0`` with its defaults (periodic bed of 40 paper
 particles, ``fast`` fidelity, 0.05 s control interval, 100 intervals = 5 s per
@@ -53,15 +53,15 @@ import gymnasium as gym  # noqa: E402
 import vibrogym  # noqa: E402,F401
 from agents.open_loop import drive_to_action  # noqa: E402
 from agents.pi_controller import PIController, tune_on_env  # noqa: E402
-from vibrogym.docs_blocks import replace_block  # noqa: E402
+from vibrogym.studies.docs_blocks import replace_block  # noqa: E402
 
 FREQUENCY = 100.0                       # Hz, open-loop and PI
 SETPOINTS = (0.03, 0.06, 0.09)          # m/s, constant schedules
 STEP = (0.04, 0.08, 2.5)                # m/s before, after; s of the step
 SETTLE_BAND = 0.10
 WARMUP = 1.0                            # s excluded from the tracking error
-MODEL = HERE / "models" / "ppo_setpoint"
-MODEL_THROUGHPUT = HERE / "models" / "ppo_throughput"
+MODEL = ROOT / "agents" / "models" / "ppo_setpoint"
+MODEL_THROUGHPUT = ROOT / "agents" / "models" / "ppo_throughput"
 
 
 # ------------------------------------------------------------- controllers

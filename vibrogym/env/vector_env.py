@@ -2,7 +2,7 @@
 
 ``VibroConveyorVectorEnv`` holds N :class:`VibroConveyorEnv` instances for
 everything around the physics (action map, setpoints, observation, reward,
-cached piles -- :mod:`vibrogym.env_core`), and steps their simulations
+cached piles -- :mod:`vibrogym.env.task`), and steps their simulations
 together with :class:`vibrogym.batch.BatchSimulation` (one thread per world,
 bit-identical to stepping each alone).  Sub-env i reset with seed s + i is
 step for step the single env reset with seed s + i.
@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .batch import BatchSimulation
+from ..batch import BatchSimulation
 from .conveyor_env import VibroConveyorEnv
 from .registration import MAX_EPISODE_STEPS
 

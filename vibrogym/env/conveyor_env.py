@@ -4,7 +4,7 @@ This module owns the single-env shell (:class:`VibroConveyorEnv`) and its
 frame renderer (:class:`FrameRenderer`, a small numpy rasteriser of ellipses).
 Everything the env computes besides drawing -- action map, observation,
 reward, setpoint schedules, the per-episode scene and the settled-pile cache --
-is in :mod:`vibrogym.env_core`, shared with the native vector env; the physics
+is in :mod:`vibrogym.env.task`, shared with the native vector env; the physics
 is :class:`vibrogym.Simulation`.
 """
 from __future__ import annotations
@@ -15,9 +15,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import env_core as core
-from .contact_params import scene_dt
-from .simulation import Simulation
+from . import task as core
+from ..contact_params import scene_dt
+from ..simulation import Simulation
 
 __all__ = ["VibroConveyorEnv", "FrameRenderer"]
 
@@ -161,13 +161,13 @@ class VibroConveyorEnv(gym.Env):
     ## Vectorized environment
 
     ``gymnasium.make_vec("vibrogym:VibroConveyor-v0", num_envs=N, **kwargs)``
-    gives :class:`vibrogym.vector_env.VibroConveyorVectorEnv` (the registered
+    gives :class:`vibrogym.env.vector_env.VibroConveyorVectorEnv` (the registered
     ``vector_entry_point``): N conveyors whose DEM advances in one batched
     compiled call per step (numba threads, one world each), sharing
-    :mod:`vibrogym.env_core` with this class, so sub-env i with seed s + i is
+    :mod:`vibrogym.env.task` with this class, so sub-env i with seed s + i is
     step for step this env with seed s + i.  ``autoreset_mode`` "next_step"
     (default) or "same_step"; truncation after ``max_episode_steps`` is done by
-    the vector env.  :class:`vibrogym.sb3_adapter.SB3VecEnv` wraps it for
+    the vector env.  :class:`vibrogym.env.sb3_adapter.SB3VecEnv` wraps it for
     Stable-Baselines3.
 
     ## Version History

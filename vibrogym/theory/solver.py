@@ -70,14 +70,16 @@ def _vel(tau, v0, a, b, w, phi0):
     return v0 + a * tau + (b / w) * (math.sin(phi0) * np.sin(h) + math.cos(phi0) * _one_minus_cos(h))
 
 
-def _pos(tau, x0, v0, a, b, w, phi0):
+def segment_position(tau, x0, v0, a, b, w, phi0):
+    """Position (m) after ``tau`` s of a segment with acceleration a + b sin(w t + phi0)."""
     h = w * tau
     return (x0 + v0 * tau + 0.5 * a * tau * tau
             + (b / (w * w)) * (math.sin(phi0) * _one_minus_cos(h) + math.cos(phi0) * _h_minus_sin(h)))
 
 
-def _params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, gravity,
-            chatter_threshold):
+def block_params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, gravity,
+                 chatter_threshold):
+    """Validated solver parameters of one block (SI; ``ValueError`` naming a bad argument)."""
     for name, val, ok, allowed in (
             ("amplitude", amplitude, lambda v: v >= 0, ">= 0 (m)"),
             ("frequency", frequency, lambda v: v > 0, "> 0 (Hz)"),
@@ -100,7 +102,7 @@ def _params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, 
 
 
 # ------------------------------------------------------------------ piecewise solver
-class _Solver:
+class BlockSolver:
     """Event-driven integration of the rigid block; state relative to the trough."""
 
     def __init__(self, p: _Params, phase: float, u: float, v: float):
@@ -145,7 +147,7 @@ class _Solver:
         if mode == FLIGHT:
             _, _, an, bn = p.coeffs(FLIGHT)
             y0, v0 = self.y, self.v
-            return [(lambda t: _pos(t, y0, v0, an, bn, w, phi0), "land")]
+            return [(lambda t: segment_position(t, y0, v0, an, bn, w, phi0), "land")]
         fns = [(lambda t: p.normal(phi0 + w * t), "liftoff")]
         if mode == STICK:
             fns.append((lambda t: p.mu * p.normal(phi0 + w * t) - p.friction_needed(phi0 + w * t),
@@ -191,10 +193,10 @@ class _Solver:
         phi0 = p.w * self.s
         at, bt, an, bn = p.coeffs(self.mode)
         if self.mode != STICK:
-            self.x = float(_pos(tau, self.x, self.u, at, bt, p.w, phi0))
+            self.x = float(segment_position(tau, self.x, self.u, at, bt, p.w, phi0))
             self.u = float(_vel(tau, self.u, at, bt, p.w, phi0))
         if self.mode == FLIGHT:
-            self.y = float(_pos(tau, self.y, self.v, an, bn, p.w, phi0))
+            self.y = float(segment_position(tau, self.y, self.v, an, bn, p.w, phi0))
             self.v = float(_vel(tau, self.v, an, bn, p.w, phi0))
         self.s += tau
 

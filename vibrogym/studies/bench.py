@@ -25,12 +25,12 @@ import time
 import numba as nb
 import numpy as np
 
-from .batch import BatchSimulation
-from .dem import layout as L
-from .dem.neighbors import build_pairs
-from .dem.stepper import compute_forces
-from .scene import load_scene
-from .simulation import Simulation
+from ..batch import BatchSimulation
+from ..dem import layout as L
+from ..dem.neighbors import build_pairs
+from ..dem.stepper import compute_forces
+from ..scene import load_scene
+from ..simulation import Simulation
 
 DEPTH = 4                 # layers of particles in the bed
 SETTLE_TIME = 0.05        # s of settling before the drive starts

@@ -51,7 +51,7 @@ def random_overlapping_pairs(n, seed, flat_ratio_range=(0.3, 1.0), depth_range=(
     ``flat_ratio_range``; j is placed along a random direction phi so that the
     pair just touches and then pushed in by ``depth`` x the smaller minor semi-axis.
     """
-    from .dem.geometry import support_point
+    from ..dem.geometry import support_point
 
     rng = np.random.default_rng(seed)
     out = []

@@ -13,8 +13,8 @@ from gymnasium.envs.registration import register, registry
 
 __all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "register_envs"]
 
-ENTRY_POINT = "vibrogym.conveyor_env:VibroConveyorEnv"
-VECTOR_ENTRY_POINT = "vibrogym.vector_env:VibroConveyorVectorEnv"
+ENTRY_POINT = "vibrogym.env.conveyor_env:VibroConveyorEnv"
+VECTOR_ENTRY_POINT = "vibrogym.env.vector_env:VibroConveyorVectorEnv"
 MAX_EPISODE_STEPS = 100          # 5 s simulated at the default control interval of 0.05 s
 ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},

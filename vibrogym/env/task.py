@@ -3,7 +3,7 @@
 This module owns everything the Gymnasium environments compute *around* the
 physics, as plain functions and small classes over a :class:`Simulation` (or
 its arrays) and a task state, so that the single env
-(:mod:`vibrogym.conveyor_env`) and the native vector env run exactly the same
+(:mod:`vibrogym.env.conveyor_env`) and the native vector env run exactly the same
 code and the physics exists once:
 
 * :class:`EnvConfig` -- the validated environment options (ranges, scales,
@@ -16,7 +16,7 @@ code and the physics exists once:
 * :func:`observation` / :func:`reward` -- the scaled float32 observation and the
   reward terms.
 * :func:`episode_scene` -- the per-episode physical configuration; the cache of
-  settled piles that makes ``reset`` cheap is :mod:`vibrogym.piles` (re-exported
+  settled piles that makes ``reset`` cheap is :mod:`vibrogym.env.piles` (re-exported
   here as ``PILES``, ``PileCache``, ``donor_scene``, ...).
 
 SI units throughout (m, s, kg, Hz).
@@ -28,11 +28,11 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from .fidelity import Fidelity, load_fidelity
-from .scene import Scene, load_scene
+from ..fidelity import Fidelity, load_fidelity
+from ..scene import Scene, load_scene
 from .piles import (PILES, Pile, PileCache, donor_scene, geometric_twin,  # noqa: F401
                     relax_pile)
-from .simulation import Simulation
+from ..simulation import Simulation
 
 TASKS = ("setpoint", "throughput")
 SCHEDULES = ("constant", "step", "random")

@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode
 try:
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 except ImportError as exc:  # pragma: no cover - exercised only without the rl extra
-    raise ImportError("vibrogym.sb3_adapter needs stable-baselines3: pip install -e '.[rl]'") from exc
+    raise ImportError("vibrogym.env.sb3_adapter needs stable-baselines3: pip install -e '.[rl]'") from exc
 
 
 def _split_infos(infos: dict, n: int) -> list[dict]:
