@@ -179,6 +179,7 @@ class OpenLoopPolicy:
         ``sim.advance(interval)``.  Returns an :class:`OpenLoopRecord`.
         """
         from vibrogym.env import task as core    # V_m over an interval: the env's definition
+        from vibrogym.measurement import snapshot
 
         interval = _positive("interval", interval)
         if duration is None:
@@ -194,10 +195,10 @@ class OpenLoopPolicy:
         for k in range(n):
             t = k * interval
             a, f, b = self.drive_at(t)
-            before = core.snapshot(sim)
+            before = snapshot(sim)
             sim.set_drive(a, f, b, ramp_time=ramp)
             sim.advance(interval)
-            after = core.snapshot(sim)
+            after = snapshot(sim)
             v_m, _ = core.interval_rates(before, after, sim.scene.particle_mass)
             rows["t"].append(t)
             rows["ts"].append(before.time)

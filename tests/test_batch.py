@@ -25,7 +25,7 @@ def test_batched_worlds_match_single_world_trajectories():
     for sim in batched + singles:
         sim.world.reset_history()
     for sim in batched:                      # tiny pair buffers: exercises overflow and regrowth
-        sim.world._allocate_pairs(2)
+        sim.world.allocate_pairs(2)
     batch = BatchSimulation(batched)
     assert batch.arrays["pairs"].shape[2] == 2
     for _ in range(3):

@@ -14,6 +14,8 @@ import pytest
 
 import vibrogym  # noqa: F401  (registers the envs)
 from vibrogym.env import task as core
+from vibrogym.env.config import EnvConfig
+from vibrogym.env.piles import PILES, geometric_twin
 from vibrogym.env.conveyor_env import FrameRenderer, VibroConveyorEnv
 
 SMALL = dict(n_particles=10, stiffness_scale=100.0, control_interval=0.01)
@@ -123,10 +125,10 @@ def test_reset_reuses_settled_piles():
     env = make(pile_cache_size=2)
     for seed in range(2):
         env.reset(options={"pile_index": seed})
-    settles = core.PILES.settles
+    settles = PILES.settles
     for seed in range(6):
         env.reset(seed=seed)
-    assert core.PILES.settles == settles      # no new pile settled
+    assert PILES.settles == settles      # no new pile settled
     sim = env.unwrapped.sim
     assert sim.time == 0.0 and sim.drive[0] == 0.0   # vessel at rest, fresh clock
 
@@ -163,13 +165,13 @@ def test_non_finite_or_misshapen_actions_raise(bad):
 
 
 def test_drive_limits_scale_the_amplitude_and_are_reported():
-    cfg = core.EnvConfig(max_acceleration=50.0)
+    cfg = EnvConfig(max_acceleration=50.0)
     cmd = core.map_action([1.0, 1.0], cfg)
     assert cmd.drive_limited and cmd.amplitude_requested == pytest.approx(3e-4)
     assert cmd.amplitude * (2 * math.pi * 120.0) ** 2 == pytest.approx(50.0)
-    cmd = core.map_action([1.0, 1.0], core.EnvConfig(max_stroke=2e-4))
+    cmd = core.map_action([1.0, 1.0], EnvConfig(max_stroke=2e-4))
     assert cmd.drive_limited and cmd.amplitude == pytest.approx(1e-4)
-    cmd = core.map_action([-1.0, -1.0], core.EnvConfig(max_acceleration=50.0, max_stroke=2e-4))
+    cmd = core.map_action([-1.0, -1.0], EnvConfig(max_acceleration=50.0, max_stroke=2e-4))
     assert not cmd.drive_limited and cmd.amplitude == pytest.approx(2e-5)
 
 
@@ -309,11 +311,11 @@ def test_physical_parameters_per_episode_and_randomised():
 def test_donor_pile_is_used_for_non_geometric_changes():
     env = make()
     env.reset(seed=0, options={"pile_index": 0})
-    before = core.PILES.settles
+    before = PILES.settles
     env.reset(seed=0, options={"pile_index": 0, "friction_pp": 0.31})
-    assert core.PILES.settles == before + 1                # one short re-settle, no new fill
+    assert PILES.settles == before + 1                # one short re-settle, no new fill
     scene = env.unwrapped.sim.scene
-    assert core.geometric_twin(scene, env.unwrapped.scene)
+    assert geometric_twin(scene, env.unwrapped.scene)
 
 
 # ------------------------------------------------------------------ rendering
@@ -327,7 +329,7 @@ def test_rgb_frames_have_a_fixed_size_and_cover_the_particle_area():
     for f in frames:
         assert f.shape == (200, 400, 3) and f.dtype == np.uint8
     sim = env.unwrapped.sim
-    ren = env.unwrapped._renderer
+    ren = env.unwrapped.renderer
     frame = frames[-1]
     # particle pixels = neither background, vessel body nor wall grey (particles are coloured)
     coloured = ~((frame[..., 0] == frame[..., 1]) & (frame[..., 1] == frame[..., 2]))

@@ -16,6 +16,8 @@ import vibrogym as vg
 from agents.open_loop import (AmplitudeStaircase, Chirp, ConstantDrive, FrequencyStaircase,
                               OpenLoopRangeWarning, drive_to_action)
 from vibrogym.env import task as core
+from vibrogym.env.config import EnvConfig
+from vibrogym.env.piles import PILES, geometric_twin
 
 SOFT = dict(n_particles=8, stiffness_pp=5.8e4, stiffness_pw=1.15e5)
 ENV = dict(n_particles=8, stiffness_scale=100.0, control_interval=0.01)
@@ -66,7 +68,7 @@ def test_invalid_policies_raise_naming_the_field():
 
 
 def test_drive_to_action_inverts_the_env_map():
-    cfg = core.EnvConfig()
+    cfg = EnvConfig()
     rng = np.random.default_rng(3)
     for a, f in zip(rng.uniform(2e-5, 3e-4, 20), rng.uniform(40.0, 120.0, 20)):
         u, ok = drive_to_action(a, f, cfg.amplitude_range, cfg.frequency_range)

@@ -97,7 +97,7 @@ def test_broad_phase_finds_exactly_the_all_pairs_candidates(seed):
 def test_pair_overflow_retries_and_gives_the_same_answer():
     a = vg.Simulation(bed(n=30), seed=2, settle=False)
     b = vg.Simulation(bed(n=30), seed=2, settle=False)
-    b.world._allocate_pairs(2)      # far too small: forces overflow and regrowth
+    b.world.allocate_pairs(2)      # far too small: forces overflow and regrowth
     for sim in (a, b):
         sim.world.reset_history()
         sim.set_drive(1e-4, 100.0, 30.0)

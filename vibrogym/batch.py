@@ -18,6 +18,8 @@ from .dem import layout as L
 from .dem.stepper import advance_batch
 from .errors import SimulationUnstable
 from .simulation import MAX_STEPS_PER_CALL, Simulation
+from .world import grown_pair_capacity
+from . import validation as V
 
 ARRAY_NAMES = ("state", "pairs", "pdata", "pairs2", "pdata2", "cells", "istate", "diag", "prm",
                "cfg", "drive")
@@ -36,26 +38,16 @@ class BatchSimulation:
         if len({id(s) for s in sims}) != len(sims):
             raise ValueError("sims contains the same Simulation twice")
         self.sims = sims
-        self._stack(max(s.world.pairs.shape[1] for s in sims))
+        self._stack(max(s.world.pair_capacity for s in sims))
 
     def __len__(self) -> int:
         return len(self.sims)
 
     def _stack(self, capacity: int) -> None:
         """(Re)build the stacked arrays with pair capacity ``capacity`` and re-point the worlds."""
-        for s in self.sims:
-            if s.world.pairs.shape[1] < capacity:
-                s.world.grow_pairs(capacity)
-        # grow_pairs may overshoot: bring every world to the same capacity
-        capacity = max(s.world.pairs.shape[1] for s in self.sims)
-        for s in self.sims:
-            w = s.world
-            if w.pairs.shape[1] < capacity:
-                count = int(w.istate[L.I_NPAIR])
-                pairs, pdata = w.pairs, w.pdata
-                w._allocate_pairs(capacity)
-                w.pairs[:, :count] = pairs[:, :count]
-                w.pdata[:, :count] = pdata[:, :count]
+        for s in self.sims:          # every world to the same capacity, history kept
+            if s.world.pair_capacity < capacity:
+                s.world.resize_pairs(capacity)
         self.arrays = {}
         for name in ARRAY_NAMES:
             stacked = np.ascontiguousarray(np.stack([getattr(s.world, name) for s in self.sims]))
@@ -69,22 +61,23 @@ class BatchSimulation:
             raise ValueError(f"sim has {sim.scene.n_particles} particles, the batch "
                              f"{self.sims[0].scene.n_particles}")
         self.sims[index] = sim
-        self._stack(max(s.world.pairs.shape[1] for s in self.sims))
+        self._stack(max(s.world.pair_capacity for s in self.sims))
 
     def step(self, n_steps) -> None:
         """Advance the worlds by ``n_steps`` steps (an int, or one int per world).
 
         Raises SimulationUnstable with an extra attribute ``world`` (its index).
         """
-        todo = np.broadcast_to(np.asarray(n_steps, dtype=np.int64), (len(self.sims),)).copy()
-        if todo.min() < 0:
-            raise ValueError(f"n_steps = {n_steps!r} is invalid: must be >= 0")
+        raw = np.asarray(n_steps)
+        if raw.dtype.kind not in "iu" or raw.ndim > 1 or (raw.ndim == 1 and raw.size != len(self))\
+                or raw.min(initial=0) < 0:
+            V.invalid("n_steps", n_steps, f"an integer >= 0 or {len(self)} such integers")
+        todo = np.broadcast_to(raw.astype(np.int64), (len(self.sims),)).copy()
         for s in self.sims:
-            if s._dead is not None:
-                raise s._dead
+            s.check_alive()
         self._run(np.zeros(len(self.sims), dtype=np.int64))   # forces of the current states
         for s in self.sims:
-            s._reset_ledger()
+            s.reset_energy_ledger()
         self._run(todo)
 
     def _run(self, todo: np.ndarray) -> None:
@@ -100,13 +93,13 @@ class BatchSimulation:
             istate = self.arrays["istate"]
             for k in np.flatnonzero(istate[:, L.I_ERR] != 0):
                 try:
-                    self.sims[k]._raise_unstable()
+                    self.sims[k].raise_kernel_error()
                 except SimulationUnstable as err:
                     err.world = int(k)
                     raise
             need = int(istate[:, L.I_OVERFLOW].max())
             if need > 0:
-                self._stack(max(int(need * 1.5), 2 * self.arrays["pairs"].shape[2]))
+                self._stack(grown_pair_capacity(need, self.arrays["pairs"].shape[2]))
                 args = [self.arrays[name] for name in ARRAY_NAMES]
                 first = True      # worlds that stopped before their forces were valid
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+from . import validation as V
 from .scene import Scene
 
 
@@ -39,8 +40,7 @@ def rebound_restitution(zeta: float) -> float:
 
 def damping_ratio(restitution: float) -> float:
     """Damping ratio zeta whose no-tension rebound has the given restitution e in (0, 1]."""
-    if not (0.0 < restitution <= 1.0):
-        raise ValueError(f"restitution = {restitution!r} is invalid: must be in (0, 1]")
+    V.number("restitution", restitution, "a finite number in (0, 1]", lambda v: 0.0 < v <= 1.0)
     if restitution == 1.0:
         return 0.0
     lo, hi = 0.0, 0.999999

@@ -20,11 +20,11 @@ a single run (default ``paper``: the CLI reports V_m, so it defaults to the refe
 """
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from . import validation as V
 from .scene import Scene, scenes_dir
 
 __all__ = ["Fidelity", "load_fidelity", "available_fidelities", "fidelity_dir"]
@@ -46,22 +46,14 @@ class Fidelity:
     measured: str = ""                        # the study's figures for this preset (text)
 
     def __post_init__(self):
+        where = f"fidelity {self.name!r}: "
         for name in ("stiffness_scale", "tangential_damping_scale"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                    or v <= 0:
-                raise ValueError(f"fidelity {self.name!r}: {name} = {v!r} is invalid: must be "
-                                 "a finite number > 0")
+            V.number(where + name, getattr(self, name), "a finite number > 0", lambda v: v > 0)
         for name in ("dt_fraction", "contact_tolerance"):
-            v = getattr(self, name)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
-                                  or not math.isfinite(v) or v <= 0):
-                raise ValueError(f"fidelity {self.name!r}: {name} = {v!r} is invalid: must be "
-                                 "a finite number > 0 or left out")
-        v = self.contact_max_iter
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-            raise ValueError(f"fidelity {self.name!r}: contact_max_iter = {v!r} is invalid: "
-                             "must be an integer >= 1 or left out")
+            V.number(where + name, getattr(self, name), "a finite number > 0 or left out",
+                     lambda v: v > 0, none_ok=True)
+        V.integer(where + "contact_max_iter", self.contact_max_iter,
+                  "an integer >= 1 or left out", lambda v: v >= 1, none_ok=True)
 
     def changes(self, scene: Scene) -> dict:
         """The Scene fields this preset changes, with their new values."""
@@ -97,15 +89,14 @@ def load_fidelity(name_or_path) -> Fidelity:
     if isinstance(name_or_path, Fidelity):
         return name_or_path
     if not isinstance(name_or_path, (str, Path)):
-        raise ValueError(f"fidelity = {name_or_path!r} is invalid: must be a preset name ("
-                         + ", ".join(map(repr, available_fidelities()))
-                         + "), a path to a TOML file or a vibrogym.Fidelity")
+        V.invalid("fidelity", name_or_path, "a preset name ("
+                  + ", ".join(map(repr, available_fidelities()))
+                  + "), a path to a TOML file or a vibrogym.Fidelity")
     s = str(name_or_path)
     path = Path(s) if (s.endswith(".toml") or "/" in s) else fidelity_dir() / f"{s}.toml"
     if not path.is_file():
-        raise ValueError(f"fidelity = {name_or_path!r} is invalid: must be one of "
-                         + ", ".join(map(repr, available_fidelities()))
-                         + " or a path to a TOML file")
+        V.invalid("fidelity", name_or_path, "one of " + ", ".join(map(repr, available_fidelities()))
+                  + " or a path to a TOML file")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:

@@ -1,6 +1,10 @@
 """Pictures of a simulation: the particles and the vessel at one instant.
 
-This module owns drawing only.  :func:`draw_scene` draws the particles of a
+This module owns the scene's picture: :func:`scene_geometry` is the one geometry
+source every drawing uses (the env's numpy frame renderer, :mod:`vibrogym.env.render`,
+and the matplotlib pictures here): vessel displacement, floor extent, end walls and
+period boundaries, the particles in the trough with their speed relative to the vessel,
+and the shifts of their periodic images.  :func:`draw_scene` draws the particles of a
 :class:`vibrogym.Simulation` as ellipses (trough frame, shown in mm) together
 with the vessel floor and walls at the vessel's current displacement (or the
 period boundaries of a periodic scene); :func:`save_flow_pattern` writes such a
@@ -10,11 +14,14 @@ so importing :mod:`vibrogym` does not pull it in.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["draw_scene", "save_flow_pattern"]
+from . import validation as V
+
+__all__ = ["SceneGeometry", "scene_geometry", "draw_scene", "save_flow_pattern"]
 
 MM = 1e3                      # plot unit: millimetres per metre
 COLOR_BY = ("speed", "none")
@@ -22,11 +29,47 @@ _FACE = "#4c72b0"             # particle colour when color_by = "none"
 _WALL = "#333333"
 
 
-def _particle_speeds(sim, act: np.ndarray) -> np.ndarray:
-    """Speed of each active particle relative to the vessel (m/s)."""
+@dataclass(frozen=True)
+class SceneGeometry:
+    """What a picture of a simulation shows at one instant (SI units, trough frame)."""
+    vessel_x: float                 # m, vessel displacement along the floor
+    vessel_y: float                 # m, vessel displacement normal to the floor (floor height)
+    periodic: bool                  # the floor repeats; x = 0 and x = trough_length are marks
+    floor: tuple[float, float]      # m, x range of the floor (the period for a periodic trough)
+    walls: tuple[float, ...]        # m, x of the end walls (moving with the vessel)
+    period_marks: tuple[float, ...]  # m, x of the period boundaries (periodic trough)
+    positions: np.ndarray           # m, (n, 2) centres of the particles in the trough
+    angles: np.ndarray              # rad, (n,) major-axis orientations
+    major_radius: float             # m
+    minor_radius: float             # m
+    speeds: np.ndarray              # m/s, (n,) speed relative to the vessel
+    images: tuple[tuple[float, np.ndarray], ...]   # (x shift in m, mask) of periodic images
+
+    def with_images(self):
+        """(shift, mask) pairs to draw: the particles themselves, then their images."""
+        return ((0.0, np.ones(len(self.positions), dtype=bool)),) + self.images
+
+
+def scene_geometry(sim) -> SceneGeometry:
+    """The :class:`SceneGeometry` of ``sim`` now.  A periodic trough's particles whose
+    centre lies within one semi-major axis of x = 0 or x = L cross the boundary and get
+    an image shifted by -/+ L."""
+    sc = sim.scene
+    X, Y, vvx, vvy = sim.vessel
+    act = sim.active
+    pos = sim.positions[act]
     vel = sim.velocities[act]
-    _x, _y, vvx, vvy = sim.vessel
-    return np.hypot(vel[:, 0] - vvx, vel[:, 1] - vvy)
+    r, L = sc.major_radius, sc.trough_length
+    walls = []
+    if sc.left_wall and not sc.is_periodic:
+        walls.append(X)
+    if sc.right_end == "wall":
+        walls.append(X + L)
+    images = ((L, pos[:, 0] < r), (-L, pos[:, 0] > L - r)) if sc.is_periodic else ()
+    return SceneGeometry(X, Y, sc.is_periodic, (0.0, L) if sc.is_periodic else (X, X + L),
+                         tuple(walls), (0.0, L) if sc.is_periodic else (), pos,
+                         sim.angles[act], r, sc.minor_radius,
+                         np.hypot(vel[:, 0] - vvx, vel[:, 1] - vvy), images)
 
 
 def _x_extent(sim, act: np.ndarray) -> tuple[float, float]:
@@ -56,9 +99,7 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
     a periodic scene shows its period boundaries x = 0 and x = trough_length
     dashed.  Axes are in mm with equal aspect.  Returns ``ax``.
     """
-    if color_by not in COLOR_BY:
-        raise ValueError(f"color_by = {color_by!r} is invalid: must be one of "
-                         + ", ".join(repr(c) for c in COLOR_BY))
+    V.choice("color_by", color_by, COLOR_BY)
     import matplotlib.pyplot as plt
     from matplotlib.collections import PatchCollection
     from matplotlib.patches import Ellipse
@@ -67,42 +108,35 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
         _fig, ax = plt.subplots(figsize=(10, 3))
     sc = sim.scene
     act = sim.active
-    pos = sim.positions[act] * MM
-    ang = np.degrees(sim.angles[act])
-    w, h = 2.0 * sc.major_radius * MM, 2.0 * sc.minor_radius * MM
-    X, Y, _vx, _vy = sim.vessel
-    X_mm, Y_mm, L_mm = X * MM, Y * MM, sc.trough_length * MM
-    r_mm = sc.major_radius * MM
+    geo = scene_geometry(sim)
+    pos = geo.positions * MM
+    ang = np.degrees(geo.angles)
+    w, h = 2.0 * geo.major_radius * MM, 2.0 * geo.minor_radius * MM
+    Y_mm = geo.vessel_y * MM
+    r_mm = geo.major_radius * MM
 
     # ---- vessel
-    floor_x0 = 0.0 if sc.is_periodic else X_mm
     x_lo, x_hi = (v * MM for v in _x_extent(sim, act))
-    if sc.is_periodic:   # the floor repeats: draw it across the whole view
-        ax.plot([x_lo, x_hi], [Y_mm, Y_mm], color=_WALL, lw=1.5, zorder=1)
-    else:
-        ax.plot([floor_x0, floor_x0 + L_mm], [Y_mm, Y_mm], color=_WALL, lw=1.5, zorder=1)
+    floor = (x_lo, x_hi) if geo.periodic else tuple(v * MM for v in geo.floor)
+    ax.plot(floor, [Y_mm, Y_mm], color=_WALL, lw=1.5, zorder=1)
     top = pos[:, 1].max() + r_mm if len(pos) else Y_mm + 2 * r_mm
     wall_h = max(top - Y_mm + 2.0 * r_mm, 4.0 * r_mm)
-    if sc.left_wall and not sc.is_periodic:
-        ax.plot([X_mm, X_mm], [Y_mm, Y_mm + wall_h], color=_WALL, lw=2.0, zorder=1)
-    if sc.right_end == "wall":
-        ax.plot([X_mm + L_mm] * 2, [Y_mm, Y_mm + wall_h], color=_WALL, lw=2.0, zorder=1)
-    if sc.is_periodic:
-        for xb in (0.0, L_mm):
-            ax.plot([xb, xb], [Y_mm, Y_mm + wall_h], color="0.5", lw=1.0, ls="--", zorder=1)
+    for xw in geo.walls:
+        ax.plot([xw * MM] * 2, [Y_mm, Y_mm + wall_h], color=_WALL, lw=2.0, zorder=1)
+    for xb in geo.period_marks:
+        ax.plot([xb * MM] * 2, [Y_mm, Y_mm + wall_h], color="0.5", lw=1.0, ls="--", zorder=1)
 
     # ---- particles
     patches = [Ellipse((x, y), width=w, height=h, angle=a) for (x, y), a in zip(pos, ang)]
-    if sc.is_periodic and len(pos):   # faint periodic images of particles crossing x = 0 or L
-        for shift, near in ((L_mm, pos[:, 0] < r_mm), (-L_mm, pos[:, 0] > L_mm - r_mm)):
-            ghosts = [Ellipse((x + shift, y), width=w, height=h, angle=a)
-                      for (x, y), a in zip(pos[near], ang[near])]
-            if ghosts:
-                ax.add_collection(PatchCollection(ghosts, facecolor="0.8", edgecolor="0.5",
-                                                  linewidth=0.4, alpha=0.6, zorder=1.5))
+    for shift, near in geo.images:   # faint periodic images of particles crossing x = 0 or L
+        ghosts = [Ellipse((x + shift * MM, y), width=w, height=h, angle=a)
+                  for (x, y), a in zip(pos[near], ang[near])]
+        if ghosts:
+            ax.add_collection(PatchCollection(ghosts, facecolor="0.8", edgecolor="0.5",
+                                              linewidth=0.4, alpha=0.6, zorder=1.5))
     if color_by == "speed":
         coll = PatchCollection(patches, cmap="viridis", edgecolor="k", linewidth=0.4, zorder=2)
-        coll.set_array(_particle_speeds(sim, act) * MM)
+        coll.set_array(geo.speeds * MM)
         ax.add_collection(coll)
         if patches:   # a colour bar as tall as the (equal-aspect) axes
             from mpl_toolkits.axes_grid1 import make_axes_locatable
@@ -112,7 +146,7 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
         coll = PatchCollection(patches, facecolor=_FACE, edgecolor="k", linewidth=0.4, zorder=2)
         ax.add_collection(coll)
     if sc.flat_ratio < 1.0 or sc.rotation:   # a mark along the major axis shows orientation
-        th = sim.angles[act]
+        th = geo.angles
         dx, dy = 0.8 * (w / 2) * np.cos(th), 0.8 * (w / 2) * np.sin(th)
         segs = np.stack([np.column_stack([pos[:, 0], pos[:, 1]]),
                          np.column_stack([pos[:, 0] + dx, pos[:, 1] + dy])], axis=1)

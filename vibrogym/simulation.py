@@ -21,14 +21,16 @@ import numpy as np
 
 from .contact_params import auto_dt
 from .dem import layout as L
+from .drive_rules import DEFAULT_RAMP_TIME, check_angle_deg
 from .dem.drive import drive_phase, drive_values, vessel_kinematics
 from .dem.stepper import advance_world, mechanical_energy
 from .errors import SimulationUnstable
+from .measurement import conveying_velocity, snapshot
 from .scene import Scene
 from .world import OVERLAP_LIMIT, World
+from . import validation as V
 
 MAX_STEPS_PER_CALL = 20_000
-DEFAULT_RAMP_TIME = 0.02      # s, amplitude/frequency/angle retuning ramp
 REST_SPEED = 2e-3             # m/s, rms particle speed (incl. omega*r) of a pile "at rest"
 # (regularised Coulomb friction lets a resting pile creep at ~1e-3 m/s, so "at rest"
 #  is an rms threshold, not zero)
@@ -81,24 +83,15 @@ class MeasureResult:
         return out
 
 
-def _check_number(name, value, allowed, ok):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(float(value)) or not ok(float(value)):
-        raise ValueError(f"{name} = {value!r} is invalid: must be {allowed}")
-    return float(value)
-
-
 class Simulation:
     """A DEM simulation of one scene.  See the module docstring."""
 
     def __init__(self, scene: Scene, seed: int = 0, *, settle: bool = True, dt: float | None = None):
         if not isinstance(scene, Scene):
-            raise ValueError(f"scene = {scene!r} is invalid: must be a vibrogym.Scene "
-                             "(use vibrogym.load_scene)")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed = {seed!r} is invalid: must be a non-negative integer")
+            V.invalid("scene", scene, "a vibrogym.Scene (use vibrogym.load_scene)")
+        V.integer("seed", seed, "a non-negative integer", lambda v: v >= 0)
         if dt is not None:
-            dt = _check_number("dt", dt, "a positive number of seconds", lambda v: v > 0)
+            dt = V.number("dt", dt, "a positive number of seconds", lambda v: v > 0)
         self.scene = scene
         self.seed = int(seed)
         self.world = World(scene, dt if dt is not None else scene.dt)
@@ -245,7 +238,7 @@ class Simulation:
         self.world.reset_history()
         self._dead = None
         self.world.istate[L.I_ERR] = 0
-        self._reset_ledger()
+        self.reset_energy_ledger()
 
     @staticmethod
     def _as_array(name, value, shape):
@@ -292,15 +285,14 @@ class Simulation:
         The change follows a smoothstep ramp of ``ramp_time`` seconds with
         accumulated phase, so vessel position and velocity stay continuous.
         """
-        a = _check_number("amplitude", amplitude, "a finite number >= 0 (m)", lambda v: v >= 0)
-        f = _check_number("frequency", frequency, "a finite number > 0 (Hz)", lambda v: v > 0)
+        a = V.number("amplitude", amplitude, "a finite number >= 0 (m)", lambda v: v >= 0)
+        f = V.number("frequency", frequency, "a finite number > 0 (Hz)", lambda v: v > 0)
         cur_a, cur_f, cur_b = drive_values(self.time, self.world.drive)
         if angle_deg is None:
             beta = cur_b
         else:
-            beta = math.radians(_check_number("angle_deg", angle_deg, "in [-90, 90] degrees",
-                                              lambda v: -90.0 <= v <= 90.0))
-        ramp = _check_number("ramp_time", ramp_time, "a finite number >= 0 (s)", lambda v: v >= 0)
+            beta = math.radians(check_angle_deg("angle_deg", angle_deg))
+        ramp = V.number("ramp_time", ramp_time, "a finite number >= 0 (s)", lambda v: v >= 0)
         drv = self.world.drive
         phase = math.fmod(drive_phase(self.time, drv), 2.0 * math.pi)
         drv[L.DR_T0] = self.time
@@ -318,14 +310,15 @@ class Simulation:
         while True:
             taken = advance_world(n_steps, *w.kernel_args())
             if w.istate[L.I_ERR] != 0:
-                self._raise_unstable()
+                self.raise_kernel_error()
             if w.istate[L.I_OVERFLOW] > 0:
                 w.grow_pairs(int(w.istate[L.I_OVERFLOW]))
                 if taken == 0:
                     continue
             return taken
 
-    def _reset_ledger(self) -> None:
+    def reset_energy_ledger(self) -> None:
+        """Start a new energy-balance window at the current state (forces made valid)."""
         w = self.world
         if w.istate[L.I_FORCES_VALID] == 0:
             self._run_kernel(0)       # forces (and elastic energy) of the current state
@@ -346,15 +339,15 @@ class Simulation:
 
     def advance(self, duration: float, progress: bool = False) -> int:
         """Advance by ``duration`` simulated seconds (rounded to whole steps).  Returns steps."""
-        duration = _check_number("duration", duration, "a finite number >= 0 (s)", lambda v: v >= 0)
+        duration = V.number("duration", duration, "a finite number >= 0 (s)", lambda v: v >= 0)
         n_steps = int(round(duration / self.dt))
         return self.step(n_steps, progress=progress)
 
     def step(self, n_steps: int, progress: bool = False) -> int:
         """Advance by ``n_steps`` time steps.  Raises SimulationUnstable on failure."""
-        if self._dead is not None:
-            raise self._dead
-        self._reset_ledger()
+        n_steps = V.integer("n_steps", n_steps, "an integer >= 0", lambda v: v >= 0)
+        self.check_alive()
+        self.reset_energy_ledger()
         bar = None
         if progress:
             from tqdm import tqdm
@@ -371,7 +364,14 @@ class Simulation:
                 bar.close()
         return done
 
-    def _raise_unstable(self):
+    def check_alive(self) -> None:
+        """Raise the stored :class:`SimulationUnstable` if this simulation failed before."""
+        if self._dead is not None:
+            raise self._dead
+
+    def raise_kernel_error(self):
+        """Raise the :class:`SimulationUnstable` of the error the kernel flagged (and keep it:
+        every later step raises it again)."""
         w = self.world
         code = int(w.istate[L.I_ERR])
         particle = int(w.istate[L.I_ERR_PARTICLE])
@@ -398,18 +398,14 @@ class Simulation:
         not bias the displacement.  V_m averages over the particles that stay
         in the trough for the whole window.
         """
-        duration = _check_number("duration", duration, "a finite number > 0 (s)", lambda v: v > 0)
-        if isinstance(n_windows, bool) or not isinstance(n_windows, int) or n_windows < 1:
-            raise ValueError(f"n_windows = {n_windows!r} is invalid: must be an integer >= 1")
+        duration = V.number("duration", duration, "a finite number > 0 (s)", lambda v: v > 0)
+        n_windows = V.integer("n_windows", n_windows, "an integer >= 1", lambda v: v >= 1)
         _a, freq, _b = self.drive
         sub = duration / n_windows
         if freq > 0 and sub * freq >= 1.0:
             sub = round(sub * freq) / freq
         steps_per = max(1, int(round(sub / self.dt)))
-        start_discharged = self.n_discharged
-        xs = [self.unwrapped_x.copy()]
-        ts = [self.time]
-        masks = [self.active.copy()]
+        snaps = [snapshot(self)]
         total_steps = 0
         bar = None
         if progress:
@@ -419,20 +415,14 @@ class Simulation:
             total_steps += self.step(steps_per, progress=False)
             if bar is not None:
                 bar.update(steps_per)
-            xs.append(self.unwrapped_x.copy())
-            ts.append(self.time)
-            masks.append(self.active.copy())
+            snaps.append(snapshot(self))
         if bar is not None:
             bar.close()
-        window_v = []
-        for k in range(n_windows):
-            keep = masks[k + 1]
-            window_v.append(float(np.mean((xs[k + 1][keep] - xs[k][keep]) / (ts[k + 1] - ts[k])))
-                            if keep.any() else math.nan)
-        keep = masks[-1]
-        span = ts[-1] - ts[0]
-        v_m = float(np.mean((xs[-1][keep] - xs[0][keep]) / span)) if keep.any() else math.nan
-        window_v = np.array(window_v)
+        window_v = np.array([conveying_velocity(a, b) for a, b in zip(snaps[:-1], snaps[1:])])
+        v_m = conveying_velocity(snaps[0], snaps[-1])
+        keep = snaps[0].active & snaps[-1].active
+        span = snaps[-1].time - snaps[0].time
         stderr = float(np.std(window_v, ddof=1) / math.sqrt(n_windows)) if n_windows > 1 else math.nan
         return MeasureResult(v_m, stderr, window_v, span, int(keep.sum()),
-                             self.n_discharged - start_discharged, self.stats(), total_steps)
+                             snaps[-1].n_discharged - snaps[0].n_discharged, self.stats(),
+                             total_steps)

@@ -61,6 +61,12 @@ def scene_parameters(scene: Scene, dt: float | None = None) -> tuple[np.ndarray,
     return prm, cfg
 
 
+def grown_pair_capacity(needed: int, capacity: int) -> int:
+    """The pair-buffer growth rule: after an overflow that needed ``needed`` pairs,
+    max(1.5 needed, 2 capacity), so repeated overflows cost O(log n) regrowths."""
+    return max(int(needed * 1.5), 2 * capacity)
+
+
 class World:
     """The kernel arrays of one simulated conveyor (SI units, trough frame)."""
 
@@ -80,25 +86,35 @@ class World:
         n_heads = max(8 * n, 1024)
         self.istate[L.I_NCELLS_MAX] = n_heads
         self.cells = np.zeros(n_heads + n, dtype=np.int64)
-        self._allocate_pairs(max(PAIRS_PER_PARTICLE * n, 16))
+        self.allocate_pairs(max(PAIRS_PER_PARTICLE * n, 16))
 
     @property
     def dt(self) -> float:
         return float(self.prm[L.K_DT])
 
-    def _allocate_pairs(self, capacity: int) -> None:
+    @property
+    def pair_capacity(self) -> int:
+        """Pairs the neighbour-list buffers hold."""
+        return int(self.pairs.shape[1])
+
+    def allocate_pairs(self, capacity: int) -> None:
+        """New, empty pair buffers for ``capacity`` pairs (contact history is lost)."""
         self.pairs = np.zeros((2, capacity), dtype=np.int64)
         self.pdata = np.zeros((L.N_PAIRF, capacity))
         self.pairs2 = np.zeros((2, capacity), dtype=np.int64)
         self.pdata2 = np.zeros((L.N_PAIRF, capacity))
 
-    def grow_pairs(self, needed: int) -> None:
-        """Enlarge the pair buffers to hold at least ``needed`` pairs (history kept)."""
+    def resize_pairs(self, capacity: int) -> None:
+        """Pair buffers for ``capacity`` pairs, the listed pairs and their history kept."""
         count = int(self.istate[L.I_NPAIR])
         pairs, pdata = self.pairs, self.pdata
-        self._allocate_pairs(max(int(needed * 1.5), 2 * pairs.shape[1]))
+        self.allocate_pairs(capacity)
         self.pairs[:, :count] = pairs[:, :count]
         self.pdata[:, :count] = pdata[:, :count]
+
+    def grow_pairs(self, needed: int) -> None:
+        """Enlarge the pair buffers to hold at least ``needed`` pairs (history kept)."""
+        self.resize_pairs(grown_pair_capacity(needed, self.pair_capacity))
 
     def reset_history(self) -> None:
         """Forget contact history and force a fresh neighbour list (after ``place``)."""

@@ -1,11 +1,10 @@
 """The Gymnasium environment ``VibroConveyor-v0``: control a vibratory conveyor's drive.
 
-This module owns the single-env shell (:class:`VibroConveyorEnv`) and its
-frame renderer (:class:`FrameRenderer`, a small numpy rasteriser of ellipses).
-Everything the env computes besides drawing -- action map, observation,
-reward, setpoint schedules, the per-episode scene and the settled-pile cache --
-is in :mod:`vibrogym.env.task`, shared with the native vector env; the physics
-is :class:`vibrogym.Simulation`.
+This module owns the single-env shell (:class:`VibroConveyorEnv`): arguments,
+``reset`` and ``step``.  What the env computes -- options (:mod:`.config`), action
+map, observation, reward, setpoint schedules and the per-episode scene
+(:mod:`.task`), the settled-pile cache (:mod:`.piles`) and frames (:mod:`.render`)
+-- is shared with the native vector env; the physics is :class:`vibrogym.Simulation`.
 """
 from __future__ import annotations
 
@@ -15,13 +14,18 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import task as core
+from .. import validation as V
 from ..contact_params import scene_dt
+from ..measurement import snapshot
 from ..simulation import Simulation
+from . import task as core
+from .config import PHYSICAL_PARAMS, EnvConfig
+from .piles import PILES, donor_scene
+from .render import FrameRenderer
 
-__all__ = ["VibroConveyorEnv", "FrameRenderer"]
+__all__ = ["VibroConveyorEnv"]
 
-_RESET_OPTIONS = core.PHYSICAL_PARAMS + ("setpoint", "schedule", "setpoint_schedule",
+_RESET_OPTIONS = PHYSICAL_PARAMS + ("setpoint", "schedule", "setpoint_schedule",
                                          "setpoint_step", "setpoint_step_time", "pile_index")
 
 
@@ -182,25 +186,19 @@ class VibroConveyorEnv(gym.Env):
                  flat_ratio=None, friction_pp=None, friction_pw=None, restitution_pp=None,
                  restitution_pw=None, n_particles=None, trough_angle_deg=None,
                  pile_cache_size=4, render_size=(640, 320), **config):
-        unknown = sorted(set(config) - set(core.EnvConfig.field_names()))
+        unknown = sorted(set(config) - set(EnvConfig.field_names()))
         if unknown:
             raise ValueError("unknown keyword argument(s) " + ", ".join(map(repr, unknown))
                              + " for VibroConveyorEnv; allowed: see its docstring (Arguments)")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode = {render_mode!r} is invalid: must be None or one of "
-                             + ", ".join(map(repr, self.metadata["render_modes"])))
-        self.cfg = core.EnvConfig(task=task, **config)
+        V.choice("render_mode", render_mode, (None,) + tuple(self.metadata["render_modes"]))
+        self.cfg = EnvConfig(task=task, **config)
         self.fidelity = core.resolve_fidelity(fidelity, stiffness_scale)
-        if isinstance(pile_cache_size, bool) or not isinstance(pile_cache_size, (int, np.integer)) \
-                or pile_cache_size < 1:
-            raise ValueError(f"pile_cache_size = {pile_cache_size!r} is invalid: "
-                             "must be an integer >= 1")
-        self.pile_cache_size = int(pile_cache_size)
+        self.pile_cache_size = V.integer("pile_cache_size", pile_cache_size, "an integer >= 1",
+                                         lambda v: v >= 1)
         nominal = core.base_scene(scene, self.cfg.task)
         if scene_overrides is not None:
             if not isinstance(scene_overrides, dict):
-                raise ValueError(f"scene_overrides = {scene_overrides!r} is invalid: "
-                                 "must be None or a dict of Scene fields")
+                V.invalid("scene_overrides", scene_overrides, "None or a dict of Scene fields")
             nominal = core.base_scene(nominal.replace(**scene_overrides), self.cfg.task)
         self.params = {k: v for k, v in dict(
             flat_ratio=flat_ratio, friction_pp=friction_pp, friction_pw=friction_pw,
@@ -212,8 +210,8 @@ class VibroConveyorEnv(gym.Env):
         self.randomize = core.check_randomize(randomize, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:
-            raise ValueError(f"control_interval = {self.cfg.control_interval!r} is invalid: "
-                             f"must be >= the scene's time step dt = {dt:.3g} s")
+            V.invalid("control_interval", self.cfg.control_interval,
+                      f">= the scene's time step dt = {dt:.3g} s")
         self._nominal = nominal
         self.scales = core.ObsScales.from_scene(self.cfg, self.scene)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -222,7 +220,7 @@ class VibroConveyorEnv(gym.Env):
         self.obs_names = core.OBS_NAMES[self.cfg.task]
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=1.0 / self.cfg.control_interval)
-        self._renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale)
+        self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale)
         self.sim: Simulation | None = None
         self.task = None
 
@@ -236,21 +234,19 @@ class VibroConveyorEnv(gym.Env):
                              + "; allowed: " + ", ".join(_RESET_OPTIONS))
         params = dict(self.params)
         params.update(core.draw_randomized(self.randomize, self.np_random))
-        params.update({k: options[k] for k in core.PHYSICAL_PARAMS if k in options})
+        params.update({k: options[k] for k in PHYSICAL_PARAMS if k in options})
         try:
             scene = core.episode_scene(self._nominal, params, self.fidelity, self._explicit)
         except ValueError as exc:
             raise ValueError(f"reset options / randomize: {exc}") from None
         if "pile_index" in options:
             k = options["pile_index"]
-            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) \
-                    or not 0 <= k < self.pile_cache_size:
-                raise ValueError(f"reset option pile_index = {k!r} is invalid: must be an integer "
-                                 f"in [0, {self.pile_cache_size})")
+            V.integer("reset option pile_index", k, f"an integer in [0, {self.pile_cache_size})",
+                      lambda v: 0 <= v < self.pile_cache_size)
         else:
             k = int(self.np_random.integers(self.pile_cache_size))
         self.task = core.make_task(self.cfg, self.np_random, options)
-        pile = core.PILES.get(scene, int(k), donor=core.donor_scene(scene, self.scene),
+        pile = PILES.get(scene, int(k), donor=donor_scene(scene, self.scene),
                               relax=self.cfg.task == "throughput")
         sim = Simulation(scene, seed=int(k), settle=False)
         sim.place(pile.positions, pile.angles, pile.velocities, pile.angular_velocities)
@@ -263,7 +259,7 @@ class VibroConveyorEnv(gym.Env):
         obs = core.observation(self.cfg, self.scales, sim, 0.0, self.task, 0.0, 0.0)
         info = {"time": sim.time, "pile_index": self.pile_index, "dt": sim.dt,
                 "steps_per_interval": self._n_steps,
-                **{p: getattr(scene, p) for p in core.PHYSICAL_PARAMS}}
+                **{p: getattr(scene, p) for p in PHYSICAL_PARAMS}}
         if self.task is not None:
             info["setpoint"] = self.task.value
         return obs, info
@@ -289,7 +285,7 @@ class VibroConveyorEnv(gym.Env):
         cfg, sim = self.cfg, self.sim
         cmd = core.map_action(action, cfg)
         setpoint = None if self.task is None else self.task.value
-        before = core.snapshot(sim)
+        before = snapshot(sim)
         sim.set_drive(cmd.amplitude, cmd.frequency, cfg.angle_deg,
                       ramp_time=cfg.effective_ramp_time)
         return cmd, setpoint, before
@@ -298,7 +294,7 @@ class VibroConveyorEnv(gym.Env):
         """Second half of ``step``: measure the interval, reward and observe."""
         cmd, setpoint, before = pending
         cfg, sim = self.cfg, self.sim
-        after = core.snapshot(sim)
+        after = snapshot(sim)
         v_m, thr = core.interval_rates(before, after, sim.scene.particle_mass)
         span = after.time - before.time
         self._mass_out += thr * span
@@ -329,118 +325,7 @@ class VibroConveyorEnv(gym.Env):
             return None
         if self.sim is None:
             raise RuntimeError("VibroConveyorEnv.render() called before reset()")
-        return self._renderer.frame(self.sim)
+        return self.renderer.frame(self.sim)
 
     def close(self):
         self.sim = None
-
-
-# ------------------------------------------------------------------ frames
-_VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98],
-                     [253, 231, 37]], dtype=float)
-_BACKGROUND = (255, 255, 255)
-_VESSEL = (200, 200, 200)
-_WALL = (51, 51, 51)
-_EDGE = (20, 20, 20)
-_PERIOD = (150, 150, 150)
-
-
-def _colormap(t: np.ndarray) -> np.ndarray:
-    """Viridis-like colours (n, 3) for t in [0, 1]."""
-    t = np.clip(t, 0.0, 1.0) * (len(_VIRIDIS) - 1)
-    lo = np.minimum(t.astype(int), len(_VIRIDIS) - 2)
-    frac = (t - lo)[:, None]
-    return _VIRIDIS[lo] * (1.0 - frac) + _VIRIDIS[lo + 1] * frac
-
-
-class FrameRenderer:
-    """Draw a Simulation as an RGB uint8 frame (H, W, 3): particles as ellipses.
-
-    The view is fixed for the renderer's lifetime (the whole trough plus two
-    radii either side, the floor 1.5 radii above the bottom edge), so every
-    frame has the same size and scale (``RecordVideo`` needs that).  Particles
-    are coloured by their speed relative to the vessel (viridis, 0 .. the
-    velocity scale) with a dark rim; the vessel body, floor and end walls move
-    with the vessel; a periodic trough shows its period boundaries and the
-    periodic images of particles crossing them.
-    """
-
-    def __init__(self, scene, size=(640, 320), velocity_scale=0.2):
-        try:
-            width, height = (int(v) for v in size)
-        except (TypeError, ValueError):
-            raise ValueError(f"render_size = {size!r} is invalid: must be (width, height) "
-                             "in pixels") from None
-        if width < 16 or height < 16:
-            raise ValueError(f"render_size = {size!r} is invalid: both sides must be >= 16 px")
-        self.width, self.height = width, height
-        self.scene = scene
-        self.velocity_scale = velocity_scale
-        r = scene.major_radius
-        self.x_lo = -2.0 * r
-        self.scale = width / (scene.trough_length + 4.0 * r)      # px per m
-        self.y_lo = -1.5 * r
-        self.y_hi = self.y_lo + height / self.scale
-
-    def _col(self, x):
-        return (x - self.x_lo) * self.scale
-
-    def _row(self, y):
-        return (self.y_hi - y) * self.scale
-
-    def frame(self, sim) -> np.ndarray:
-        sc = self.scene
-        img = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        img[:] = _BACKGROUND
-        X, Y, vvx, vvy = sim.vessel
-        floor = int(round(self._row(Y)))
-        x0, x1 = (self.x_lo, self.x_lo + self.width / self.scale) if sc.is_periodic \
-            else (X, X + sc.trough_length)
-        c0, c1 = (max(0, int(round(self._col(v)))) for v in (x0, x1))
-        img[max(floor, 0):, c0:c1] = _VESSEL
-        img[max(floor - 1, 0):max(floor + 1, 0), c0:c1] = _WALL
-        wall_top = max(0, int(round(self._row(Y + 6.0 * sc.major_radius))))
-        walls = []
-        if sc.left_wall and not sc.is_periodic:
-            walls.append((X, _WALL))
-        if sc.right_end == "wall":
-            walls.append((X + sc.trough_length, _WALL))
-        if sc.is_periodic:
-            walls += [(0.0, _PERIOD), (sc.trough_length, _PERIOD)]
-        for xw, colour in walls:
-            c = int(round(self._col(xw)))
-            img[wall_top:max(floor, 0), max(c - 1, 0):max(c + 1, 0)] = colour
-        act = sim.active
-        pos = sim.positions[act]
-        th = sim.angles[act]
-        vel = sim.velocities[act]
-        speed = np.hypot(vel[:, 0] - vvx, vel[:, 1] - vvy) / self.velocity_scale
-        colours = _colormap(speed).astype(np.uint8)
-        r, b = sim.scene.major_radius, sim.scene.minor_radius
-        rim = max(0.0, 1.0 - 1.5 / max(b * self.scale, 1e-9)) ** 2
-        draws = [(0.0, np.ones(len(pos), dtype=bool))]
-        if sc.is_periodic:   # periodic images of the particles near either end
-            draws += [(sc.trough_length, pos[:, 0] < 3.0 * r),
-                      (-sc.trough_length, pos[:, 0] > sc.trough_length - 3.0 * r)]
-        for shift, near in draws:
-            for (x, y), t, colour in zip(pos[near], th[near], colours[near]):
-                self._ellipse(img, x + shift, y, t, r, b, colour, rim)
-        return img
-
-    def _ellipse(self, img, x, y, theta, r, b, colour, rim):
-        c, s = math.cos(theta), math.sin(theta)
-        hx, hy = math.hypot(r * c, b * s), math.hypot(r * s, b * c)
-        col0 = max(int(math.floor(self._col(x - hx))), 0)
-        col1 = min(int(math.ceil(self._col(x + hx))), self.width)
-        row0 = max(int(math.floor(self._row(y + hy))), 0)
-        row1 = min(int(math.ceil(self._row(y - hy))), self.height)
-        if col0 >= col1 or row0 >= row1:
-            return
-        px = self.x_lo + (np.arange(col0, col1) + 0.5) / self.scale - x
-        py = self.y_hi - (np.arange(row0, row1) + 0.5) / self.scale - y
-        u = (px[None, :] * c + py[:, None] * s) / r
-        v = (-px[None, :] * s + py[:, None] * c) / b
-        q = u * u + v * v
-        patch = img[row0:row1, col0:col1]
-        patch[q <= 1.0] = _EDGE
-        patch[q <= rim] = colour

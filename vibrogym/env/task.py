@@ -1,4 +1,4 @@
-"""Task logic of the conveyor environments: config, action map, observation, reward, piles.
+"""Task logic of the conveyor environments: action map, schedules, observation, reward.
 
 This module owns everything the Gymnasium environments compute *around* the
 physics, as plain functions and small classes over a :class:`Simulation` (or
@@ -6,43 +6,33 @@ its arrays) and a task state, so that the single env
 (:mod:`vibrogym.env.conveyor_env`) and the native vector env run exactly the same
 code and the physics exists once:
 
-* :class:`EnvConfig` -- the validated environment options (ranges, scales,
-  task, setpoint schedule); every invalid keyword raises ``ValueError`` naming it.
 * :func:`map_action` -- action in [-1, 1]^2 -> amplitude (m) and frequency
   (Hz), with clipping and the drive limits (max acceleration, max stroke).
 * :class:`SetpointTask` -- the setpoint schedule of one episode.
-* :class:`Snapshot` / :func:`interval_rates` -- V_m and discharged mass per
+* :func:`interval_rates` -- V_m (:mod:`vibrogym.measurement`) and discharged mass per
   second over one control interval.
 * :func:`observation` / :func:`reward` -- the scaled float32 observation and the
   reward terms.
-* :func:`episode_scene` -- the per-episode physical configuration; the cache of
-  settled piles that makes ``reset`` cheap is :mod:`vibrogym.env.piles` (re-exported
-  here as ``PILES``, ``PileCache``, ``donor_scene``, ...).
+* :func:`episode_scene` -- the per-episode physical configuration (the options are
+  :class:`vibrogym.env.config.EnvConfig`; the settled-pile cache that makes ``reset``
+  cheap is :mod:`vibrogym.env.piles`).
 
 SI units throughout (m, s, kg, Hz).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import validation as V
+from ..drive_rules import limit_amplitude
 from ..fidelity import Fidelity, load_fidelity
 from ..scene import Scene, load_scene
-from .piles import (PILES, Pile, PileCache, donor_scene, geometric_twin,  # noqa: F401
-                    relax_pile)
+from ..measurement import PositionSnapshot, conveying_velocity
 from ..simulation import Simulation
-
-TASKS = ("setpoint", "throughput")
-SCHEDULES = ("constant", "step", "random")
-# physical parameters settable as env kwargs, per episode in reset(options) and in `randomize`
-PHYSICAL_PARAMS = ("flat_ratio", "friction_pp", "friction_pw", "restitution_pp",
-                   "restitution_pw", "n_particles", "trough_angle_deg")
-# the throughput task's default trough: the paper scene on 20 diameters, re-fed at the left end
-# flat_ratio 0.81 (one of the paper's shapes): disks (p = 1) roll without resistance, so a
-# recirculating heap of disks keeps flowing even with the vessel at rest
-THROUGHPUT_SCENE_CHANGES = {"right_end": "recirculate", "trough_length": 0.2, "flat_ratio": 0.81}
+from .config import PHYSICAL_PARAMS, SCHEDULES, TASK_SCENES, EnvConfig
 
 OBS_LOW, OBS_HIGH = -10.0, 10.0      # observation box; entries are scaled to about [-1, 1]
 OBS_NAMES = {
@@ -54,105 +44,6 @@ OBS_NAMES = {
                    "amplitude", "frequency"),
 }
 OBS_SIZE = 11
-
-
-def _bad(name, value, allowed):
-    raise ValueError(f"{name} = {value!r} is invalid: must be {allowed}")
-
-
-def check_number(name, value, allowed, ok=lambda v: True, none_ok=False):
-    if value is None and none_ok:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(float(value)) or not ok(float(value)):
-        _bad(name, value, allowed)
-    return float(value)
-
-
-def _range(name, value, allowed, ok):
-    try:
-        lo, hi = value
-    except (TypeError, ValueError):
-        _bad(name, value, allowed)
-    lo = check_number(name, lo, allowed)
-    hi = check_number(name, hi, allowed)
-    if not (lo < hi and ok(lo, hi)):
-        _bad(name, value, allowed)
-    return (lo, hi)
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """Validated options of a conveyor environment (SI units).  See ``VibroConveyorEnv``."""
-    task: str = "setpoint"
-    control_interval: float = 0.05               # s held per step
-    amplitude_range: tuple = (2e-5, 3e-4)       # m, action -1 .. +1
-    frequency_range: tuple = (40.0, 120.0)      # Hz, action -1 .. +1
-    angle_deg: float = 30.0                     # drive angle beta to the floor
-    max_acceleration: float | None = None       # m/s^2, limit on a*(2 pi f)^2
-    max_stroke: float | None = None             # m, limit on the peak-to-peak stroke 2a
-    ramp_time: float | None = None              # s, None = min(0.02, control_interval/2)
-    setpoint: float = 0.04                      # m/s, constant value / value before the step
-    setpoint_schedule: str = "constant"
-    setpoint_step: float = 0.08                 # m/s, value after the step
-    setpoint_step_time: float = 2.5             # s, time of the step
-    setpoint_range: tuple = (0.01, 0.12)        # m/s, random schedule draws
-    setpoint_switch_time: float = 1.0           # s, mean time between random switches
-    setpoint_scale: float = 0.05                # m/s, tracking error giving reward -1
-    velocity_scale: float = 0.2                 # m/s, observation scale of velocities
-    throughput_scale: float | None = None       # kg/s, None = fill mass * velocity_scale / length
-    effort_weight: float = 0.1
-
-    def __post_init__(self):
-        s = object.__setattr__
-        if self.task not in TASKS:
-            _bad("task", self.task, "one of " + ", ".join(map(repr, TASKS)))
-        s(self, "control_interval", check_number("control_interval", self.control_interval,
-                                            "a finite number > 0 (s)", lambda v: v > 0))
-        s(self, "amplitude_range", _range("amplitude_range", self.amplitude_range,
-                                          "(low, high) in m with 0 <= low < high",
-                                          lambda lo, hi: lo >= 0))
-        s(self, "frequency_range", _range("frequency_range", self.frequency_range,
-                                          "(low, high) in Hz with 0 < low < high",
-                                          lambda lo, hi: lo > 0))
-        s(self, "angle_deg", check_number("angle_deg", self.angle_deg, "in [-90, 90] (deg)",
-                                     lambda v: -90 <= v <= 90))
-        s(self, "max_acceleration", check_number("max_acceleration", self.max_acceleration,
-                                            "None or a finite number > 0 (m/s^2)",
-                                            lambda v: v > 0, none_ok=True))
-        s(self, "max_stroke", check_number("max_stroke", self.max_stroke,
-                                      "None or a finite number > 0 (m, peak-to-peak)",
-                                      lambda v: v > 0, none_ok=True))
-        s(self, "ramp_time", check_number("ramp_time", self.ramp_time,
-                                     "None or a finite number in [0, control_interval] (s)",
-                                     lambda v: 0 <= v <= self.control_interval, none_ok=True))
-        if self.setpoint_schedule not in SCHEDULES:
-            _bad("setpoint_schedule", self.setpoint_schedule,
-                 "one of " + ", ".join(map(repr, SCHEDULES)))
-        for name in ("setpoint", "setpoint_step"):
-            s(self, name, check_number(name, getattr(self, name), "a finite number (m/s)"))
-        s(self, "setpoint_step_time", check_number("setpoint_step_time", self.setpoint_step_time,
-                                              "a finite number >= 0 (s)", lambda v: v >= 0))
-        s(self, "setpoint_range", _range("setpoint_range", self.setpoint_range,
-                                         "(low, high) in m/s with low < high",
-                                         lambda lo, hi: True))
-        for name in ("setpoint_switch_time", "setpoint_scale", "velocity_scale"):
-            s(self, name, check_number(name, getattr(self, name), "a finite number > 0",
-                                  lambda v: v > 0))
-        s(self, "throughput_scale", check_number("throughput_scale", self.throughput_scale,
-                                            "None or a finite number > 0 (kg/s)",
-                                            lambda v: v > 0, none_ok=True))
-        s(self, "effort_weight", check_number("effort_weight", self.effort_weight,
-                                         "a finite number >= 0", lambda v: v >= 0))
-
-    @property
-    def effective_ramp_time(self) -> float:
-        """Drive retuning ramp (s): ``ramp_time`` or min(0.02, control_interval / 2)."""
-        return min(0.02, self.control_interval / 2) if self.ramp_time is None else self.ramp_time
-
-    @classmethod
-    def field_names(cls) -> tuple:
-        return tuple(f.name for f in fields(cls))
 
 
 # ------------------------------------------------------------------ action
@@ -184,10 +75,7 @@ def map_action(action, cfg: EnvConfig) -> DriveCommand:
     a = a_lo + 0.5 * (u[0] + 1.0) * (a_hi - a_lo)
     f = f_lo + 0.5 * (u[1] + 1.0) * (f_hi - f_lo)
     a_req = a
-    if cfg.max_acceleration is not None:
-        a = min(a, cfg.max_acceleration / (2.0 * math.pi * f) ** 2)
-    if cfg.max_stroke is not None:
-        a = min(a, 0.5 * cfg.max_stroke)
+    a = limit_amplitude(a, f, cfg.max_acceleration, cfg.max_stroke)
     return DriveCommand(float(a), float(f), float(a_req), clipped, bool(a < a_req))
 
 
@@ -239,13 +127,12 @@ def make_task(cfg: EnvConfig, rng: np.random.Generator, options: dict) -> Setpoi
     if cfg.task != "setpoint":
         return None
     sched = options.get("schedule", options.get("setpoint_schedule", cfg.setpoint_schedule))
-    if sched not in SCHEDULES:
-        _bad("reset option schedule", sched, "one of " + ", ".join(map(repr, SCHEDULES)))
-    sp = check_number("reset option setpoint", options.get("setpoint", cfg.setpoint),
+    V.choice("reset option schedule", sched, SCHEDULES)
+    sp = V.number("reset option setpoint", options.get("setpoint", cfg.setpoint),
                  "a finite number (m/s)")
-    after = check_number("reset option setpoint_step",
+    after = V.number("reset option setpoint_step",
                          options.get("setpoint_step", cfg.setpoint_step), "a finite number (m/s)")
-    t_step = check_number("reset option setpoint_step_time",
+    t_step = V.number("reset option setpoint_step_time",
                      options.get("setpoint_step_time", cfg.setpoint_step_time),
                      "a finite number >= 0 (s)", lambda v: v >= 0)
     return SetpointTask(sched, sp, after, t_step, cfg.setpoint_range, cfg.setpoint_switch_time,
@@ -253,32 +140,18 @@ def make_task(cfg: EnvConfig, rng: np.random.Generator, options: dict) -> Setpoi
 
 
 # ------------------------------------------------------------ measurement
-@dataclass(frozen=True)
-class Snapshot:
-    """What an interval's rates need from the state at its start or end."""
-    time: float
-    x_rel: np.ndarray      # m, unwrapped x minus the vessel's x displacement
-    active: np.ndarray     # bool mask of particles in the trough
-    n_discharged: int
+def interval_rates(before: PositionSnapshot, after: PositionSnapshot,
+                   particle_mass: float) -> tuple[float, float]:
+    """(V_m in m/s, discharged mass per second in kg/s) over one control interval.
 
-
-def snapshot(sim: Simulation) -> Snapshot:
-    return Snapshot(sim.time, sim.unwrapped_x - sim.vessel[0], sim.active, sim.n_discharged)
-
-
-def interval_rates(before: Snapshot, after: Snapshot, particle_mass: float) -> tuple[float, float]:
-    """(V_m in m/s, discharged mass per second in kg/s) over one interval.
-
-    V_m is eq. (15) over the interval: the mean over the particles in the
-    trough at both ends of their x displacement per second, measured relative
-    to the vessel (equal to eq. (15) over whole drive periods, and free of the
-    vessel's own oscillation over short windows).  0 when no particle stayed.
+    V_m is eq. (15) over the interval (:func:`vibrogym.measurement.conveying_velocity`)
+    relative to the vessel, which removes the vessel's own oscillation from a window
+    shorter than a drive period; 0 when no particle stayed in the trough.
     """
     span = after.time - before.time
     if span <= 0:
         return 0.0, 0.0
-    keep = before.active & after.active
-    v_m = float(np.mean(after.x_rel[keep] - before.x_rel[keep]) / span) if keep.any() else 0.0
+    v_m = conveying_velocity(before, after, relative_to_vessel=True, empty=0.0)
     rate = (after.n_discharged - before.n_discharged) * particle_mass / span
     return v_m, float(rate)
 
@@ -346,17 +219,16 @@ def reward(cfg: EnvConfig, scales: ObsScales, v_m: float, throughput: float,
 def base_scene(scene, task: str) -> Scene:
     """The env's nominal scene from a name, path, Scene or None (the task's default)."""
     if scene is None:
-        sc = load_scene("periodic") if task == "setpoint" else \
-            load_scene("paper").replace(**THROUGHPUT_SCENE_CHANGES)
+        sc = load_scene(TASK_SCENES[task])
     elif isinstance(scene, Scene):
         sc = scene
     elif isinstance(scene, str):
         sc = load_scene(scene)
     else:
-        _bad("scene", scene, "None, a scene name, a path to a TOML file or a vibrogym.Scene")
+        V.invalid("scene", scene, "None, a scene name, a path to a TOML file or a vibrogym.Scene")
     if task == "throughput" and sc.right_end != "recirculate":
         if sc.is_periodic:
-            _bad("scene", sc.name, "a trough with ends for task='throughput' (right_end "
+            V.invalid("scene", sc.name, "a trough with ends for task='throughput' (right_end "
                  "'open', 'wall' or 'recirculate'; it is run as 'recirculate'), not periodic")
         sc = sc.replace(right_end="recirculate")
     return sc
@@ -367,7 +239,7 @@ def resolve_fidelity(fidelity, stiffness_scale=None) -> Fidelity:
     (if not None) replacing the preset's stiffness factor."""
     fid = load_fidelity(fidelity)
     if stiffness_scale is not None:
-        scale = check_number("stiffness_scale", stiffness_scale, "None or a finite number > 0",
+        scale = V.number("stiffness_scale", stiffness_scale, "None or a finite number > 0",
                              lambda v: v > 0)
         fid = replace(fid, name=f"{fid.name}, stiffness/{scale:g}", stiffness_scale=scale)
     return fid
@@ -405,25 +277,25 @@ def check_randomize(randomize, nominal: Scene) -> dict:
     if randomize is None:
         return {}
     if not isinstance(randomize, dict):
-        _bad("randomize", randomize, "None or a dict {parameter: (low, high) or [choices]}")
+        V.invalid("randomize", randomize, "None or a dict {parameter: (low, high) or [choices]}")
     out = {}
     for name, spec in randomize.items():
         if name not in PHYSICAL_PARAMS:
-            _bad(f"randomize key {name!r}", spec, "a key among " + ", ".join(PHYSICAL_PARAMS))
+            V.invalid(f"randomize key {name!r}", spec, "a key among " + ", ".join(PHYSICAL_PARAMS))
         if isinstance(spec, list):
             if not spec:
-                _bad(f"randomize[{name!r}]", spec, "a non-empty list of values")
+                V.invalid(f"randomize[{name!r}]", spec, "a non-empty list of values")
             values = list(spec)
         else:
             try:
                 lo, hi = spec
             except (TypeError, ValueError):
-                _bad(f"randomize[{name!r}]", spec, "a (low, high) tuple or a list of values")
+                V.invalid(f"randomize[{name!r}]", spec, "a (low, high) tuple or a list of values")
             if name == "n_particles" and not all(isinstance(v, (int, np.integer))
                                                  and not isinstance(v, bool) for v in (lo, hi)):
-                _bad(f"randomize[{name!r}]", spec, "a (low, high) tuple of integers")
+                V.invalid(f"randomize[{name!r}]", spec, "a (low, high) tuple of integers")
             if isinstance(lo, bool) or isinstance(hi, bool) or not lo <= hi:
-                _bad(f"randomize[{name!r}]", spec, "a (low, high) tuple with low <= high")
+                V.invalid(f"randomize[{name!r}]", spec, "a (low, high) tuple with low <= high")
             values = [lo, hi]
             spec = (lo, hi)
         for v in values:

@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .. import validation as V
 from ..batch import BatchSimulation
 from .conveyor_env import VibroConveyorEnv
 from .registration import MAX_EPISODE_STEPS
@@ -31,7 +32,7 @@ def _autoreset_mode(value) -> AutoresetMode:
         return value
     if isinstance(value, str) and value.lower() in _MODES:
         return _MODES[value.lower()]
-    raise ValueError(f"autoreset_mode = {value!r} is invalid: must be 'next_step' or "
+    V.invalid("autoreset_mode", value, "'next_step' or "
                      "'same_step' (or the AutoresetMode members)")
 
 
@@ -40,13 +41,9 @@ class VibroConveyorVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = MAX_EPISODE_STEPS,
                  autoreset_mode="next_step", render_mode=None, **kwargs):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs = {num_envs!r} is invalid: must be an integer >= 1")
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or
-                                              not isinstance(max_episode_steps, (int, np.integer))
-                                              or max_episode_steps < 1):
-            raise ValueError(f"max_episode_steps = {max_episode_steps!r} is invalid: must be None "
-                             "or an integer >= 1")
+        V.integer("num_envs", num_envs, "an integer >= 1", lambda v: v >= 1)
+        V.integer("max_episode_steps", max_episode_steps, "None or an integer >= 1",
+                  lambda v: v >= 1, none_ok=True)
         if "n_particles" in (kwargs.get("randomize") or {}):
             raise ValueError("randomize['n_particles'] is invalid for the vector env: all "
                              "sub-envs must have the same particle count")

@@ -24,6 +24,8 @@ import os
 import sys
 from typing import Callable, Iterable, Iterator
 
+from .. import validation as V
+
 __all__ = ["WORKER_ENV", "CONNECT_TIMEOUT", "default_workers", "start_local_cluster",
            "dask_client", "map_unordered", "limit_numba_threads"]
 
@@ -57,9 +59,8 @@ def start_local_cluster(workers: int | None = None, **kwargs):
     each worker process before it imports numba), not in this process.
     """
     dd = _distributed()
-    n = default_workers() if workers is None else workers
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"workers = {workers!r} is invalid: must be an integer >= 1")
+    n = default_workers() if workers is None else \
+        V.integer("workers", workers, "an integer >= 1", lambda v: v >= 1)
     opts = dict(n_workers=n, threads_per_worker=1, processes=True, env=dict(WORKER_ENV),
                 dashboard_address=None, silence_logs=logging.WARNING)
     opts.update(kwargs)

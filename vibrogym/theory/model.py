@@ -59,6 +59,7 @@ __all__ = ["TheoryResult", "BlockTrajectory", "MultistabilityResult", "BouncingO
            "throw_number", "conveying_velocity", "simulate_block", "multistability_scan",
            "bouncing_orbit", "dem_conveying_velocity", "default_starts"]
 
+from .. import validation as V
 from .solver import BACKWARD, FLIGHT, FORWARD, MAX_ORBIT, block_params, segment_position, BlockSolver
 
 
@@ -140,7 +141,7 @@ def simulate_block(amplitude, frequency, angle_deg, mu, restitution, trough_angl
                 chatter_threshold)
     phase, u, v = (0.0, 0.0, 0.0) if initial is None else (float(c) for c in initial)
     if v < 0:
-        raise ValueError(f"initial normal velocity {v!r} is invalid: must be >= 0 (m/s)")
+        V.invalid("initial normal velocity", v, ">= 0 (m/s)")
     disp, section, times, impacts = BlockSolver(p, phase, u, v).run(int(periods))
     return BlockTrajectory(p.T, disp, section, times, impacts)
 
@@ -314,7 +315,8 @@ def dem_conveying_velocity(amplitude: float, frequency: float, angle_deg: float,
     """
     from ..dem.drive import drive_phase
     from ..scene import load_scene
-    from ..simulation import DEFAULT_RAMP_TIME, Simulation
+    from ..drive_rules import DEFAULT_RAMP_TIME
+    from ..simulation import Simulation
     changes = dict(DEM_FRICTION)
     changes.update(scene_changes)
     sc = load_scene("single").replace(restitution_pw=restitution, friction_pw=mu,

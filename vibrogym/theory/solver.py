@@ -12,6 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from .. import validation as V
+from ..drive_rules import check_angle_deg
+
 STICK, FORWARD, BACKWARD, FLIGHT = 0, 1, 2, 3
 MODE_NAMES = ("stick", "forward slip", "backward slip", "flight")
 GRID_PER_PERIOD = 512          # uniform event-sampling cells per period
@@ -80,18 +83,18 @@ def segment_position(tau, x0, v0, a, b, w, phi0):
 def block_params(amplitude, frequency, angle_deg, mu, restitution, trough_angle_deg, gravity,
                  chatter_threshold):
     """Validated solver parameters of one block (SI; ``ValueError`` naming a bad argument)."""
+    check_angle_deg("angle_deg", angle_deg)
     for name, val, ok, allowed in (
-            ("amplitude", amplitude, lambda v: v >= 0, ">= 0 (m)"),
-            ("frequency", frequency, lambda v: v > 0, "> 0 (Hz)"),
-            ("angle_deg", angle_deg, lambda v: -90 <= v <= 90, "in [-90, 90] (deg)"),
-            ("mu", mu, lambda v: v >= 0, ">= 0"),
-            ("restitution", restitution, lambda v: 0 <= v < 1, "in [0, 1)"),
-            ("trough_angle_deg", trough_angle_deg, lambda v: abs(v) < 90, "in (-90, 90) (deg)"),
-            ("gravity", gravity, lambda v: v > 0, "> 0 (m/s^2)"),
-            ("chatter_threshold", chatter_threshold, lambda v: 0 < v < 1, "in (0, 1)")):
-        if isinstance(val, bool) or not isinstance(val, (int, float, np.integer, np.floating)) \
-                or not math.isfinite(float(val)) or not ok(float(val)):
-            raise ValueError(f"{name} = {val!r} is invalid: must be {allowed}")
+            ("amplitude", amplitude, lambda v: v >= 0, "a finite number >= 0 (m)"),
+            ("frequency", frequency, lambda v: v > 0, "a finite number > 0 (Hz)"),
+            ("mu", mu, lambda v: v >= 0, "a finite number >= 0"),
+            ("restitution", restitution, lambda v: 0 <= v < 1, "a finite number in [0, 1)"),
+            ("trough_angle_deg", trough_angle_deg, lambda v: abs(v) < 90,
+             "a finite number in (-90, 90) (deg)"),
+            ("gravity", gravity, lambda v: v > 0, "a finite number > 0 (m/s^2)"),
+            ("chatter_threshold", chatter_threshold, lambda v: 0 < v < 1,
+             "a finite number in (0, 1)")):
+        V.number(name, val, allowed, ok)
     w = 2.0 * math.pi * frequency
     al, be = math.radians(trough_angle_deg), math.radians(angle_deg)
     aw2 = amplitude * w * w
