@@ -11,7 +11,9 @@ on (SI units):
 * :data:`DEFAULT_RAMP_TIME` and :func:`retune_ramp_time` -- retuning follows a smoothstep
   ramp of ``DEFAULT_RAMP_TIME`` (20 ms), or half the control interval when that is shorter;
 * :func:`check_angle_deg` -- a drive angle beta to the floor is a finite number of degrees
-  in [-90, 90].
+  in [-90, 90];
+* :data:`MIN_STEPS_PER_PERIOD` -- a simulation's time step must resolve its drive: at least
+  10 steps per period (f <= 1 / (10 dt)); the envs' frequencies are far below that.
 """
 from __future__ import annotations
 
@@ -20,13 +22,14 @@ import math
 from . import validation as V
 
 __all__ = ["DEFAULT_AMPLITUDE_RANGE", "DEFAULT_FREQUENCY_RANGE", "DEFAULT_RAMP_TIME",
-           "ANGLE_LIMIT_DEG", "amplitude_cap", "limit_amplitude", "retune_ramp_time",
-           "check_angle_deg", "check_limits"]
+           "ANGLE_LIMIT_DEG", "MIN_STEPS_PER_PERIOD", "amplitude_cap", "limit_amplitude",
+           "retune_ramp_time", "check_angle_deg", "check_limits"]
 
 DEFAULT_AMPLITUDE_RANGE = (2e-5, 3e-4)     # m, env action -1 .. +1
 DEFAULT_FREQUENCY_RANGE = (40.0, 120.0)    # Hz, env action -1 .. +1
 DEFAULT_RAMP_TIME = 0.02                   # s, amplitude/frequency/angle retuning ramp
 ANGLE_LIMIT_DEG = 90.0                     # |beta| <= this
+MIN_STEPS_PER_PERIOD = 10                  # time steps per drive period, at least
 
 
 def check_angle_deg(name: str, value) -> float:

@@ -15,13 +15,14 @@ stability guard's translation into ``SimulationUnstable`` and measurements.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from .contact_params import auto_dt
 from .dem import layout as L
-from .drive_rules import DEFAULT_RAMP_TIME, check_angle_deg
+from .drive_rules import DEFAULT_RAMP_TIME, MIN_STEPS_PER_PERIOD, check_angle_deg
 from .dem.drive import drive_phase, drive_values, vessel_kinematics
 from .dem.stepper import advance_world, mechanical_energy
 from .errors import SimulationUnstable
@@ -97,6 +98,7 @@ class Simulation:
         self.world = World(scene, dt if dt is not None else scene.dt)
         self.rng = np.random.default_rng(self.seed)
         self._dead: SimulationUnstable | None = None
+        self.settled: bool | None = None   # settle(): the pile came to rest in its time limit
         self._deposit()
         if settle:
             self.settle()
@@ -217,7 +219,13 @@ class Simulation:
         self.place(np.column_stack([x, y]), angles=angles)
 
     def place(self, positions, angles=None, velocities=None, angular_velocities=None) -> None:
-        """Set an explicit state (trough frame, SI).  Contact history is cleared."""
+        """Set an explicit state (trough frame, SI).  Contact history is cleared.
+
+        The geometry is checked first: a particle whose centre is below the floor, or that
+        overlaps the floor, an end wall or another particle by more than ``OVERLAP_LIMIT``
+        (25 %) of its minor semi-axis, raises ``ValueError`` naming it (settled piles
+        overlap by far less; such a state would only explode on the first step).
+        """
         n = self.scene.n_particles
         pos = self._as_array("positions", positions, (n, 2))
         ang = np.zeros(n) if angles is None else self._as_array("angles", angles, (n,))
@@ -238,7 +246,53 @@ class Simulation:
         self.world.reset_history()
         self._dead = None
         self.world.istate[L.I_ERR] = 0
+        self._check_walls(pos, ang)
+        self._check_overlaps()
         self.reset_energy_ledger()
+
+    def _check_walls(self, pos: np.ndarray, ang: np.ndarray) -> None:
+        """``ValueError`` for a placed particle below the floor or into a wall."""
+        sc = self.scene
+        X, Y, _vx, _vy = self.vessel
+        r, b = sc.major_radius, sc.minor_radius
+        c, s = np.cos(ang), np.sin(ang)
+        half_h = np.sqrt((r * s) ** 2 + (b * c) ** 2)     # support distances along y and x
+        half_w = np.sqrt((r * c) ** 2 + (b * s) ** 2)
+        limit = OVERLAP_LIMIT * b
+        where = {"the floor": (Y + half_h) - pos[:, 1]}
+        if not sc.is_periodic and sc.left_wall:
+            where["the left wall"] = (X + half_w) - pos[:, 0]
+        if not sc.is_periodic and sc.right_end == "wall":
+            where["the right wall"] = pos[:, 0] + half_w - (X + sc.trough_length)
+        below = np.flatnonzero(pos[:, 1] < Y)
+        if below.size:
+            i = int(below[0])
+            V.invalid(f"positions[{i}]", tuple(pos[i]), f"above the floor (y > {Y:.3g} m): "
+                      f"particle {i}'s centre is below it")
+        for name, depth in where.items():
+            bad = np.flatnonzero(depth > limit)
+            if bad.size:
+                i = int(bad[0])
+                V.invalid(f"positions[{i}]", tuple(pos[i]),
+                          f"clear of {name}: particle {i} overlaps it by {depth[i]:.3g} m, more "
+                          f"than {OVERLAP_LIMIT:.0%} of its minor semi-axis ({limit:.3g} m)")
+
+    def _check_overlaps(self) -> None:
+        """``ValueError`` when two placed particles overlap beyond ``OVERLAP_LIMIT``."""
+        w = self.world
+        while True:       # forces of the placed state: the kernel flags excessive overlaps
+            advance_world(0, *w.kernel_args())
+            if w.istate[L.I_OVERFLOW] == 0:
+                break
+            w.grow_pairs(int(w.istate[L.I_OVERFLOW]))
+        if w.istate[L.I_ERR] == L.ERR_OVERLAP:
+            i, ratio = int(w.istate[L.I_ERR_PARTICLE]), float(w.diag[L.D_ERR_VALUE])
+            w.istate[L.I_ERR] = 0
+            w.reset_history()
+            V.invalid("positions", f"<particle {i} at {tuple(self.positions[i])}>",
+                      f"a state without deep overlaps: particle {i} overlaps another particle "
+                      f"by {ratio:.3g} of the minor semi-axis (at most {OVERLAP_LIMIT:g})")
+        w.istate[L.I_ERR] = 0
 
     @staticmethod
     def _as_array(name, value, shape):
@@ -249,33 +303,74 @@ class Simulation:
             raise ValueError(f"{name} contains non-finite values")
         return arr.copy()
 
-    def settle(self, max_time: float | None = None, check_every: float = 0.01) -> float:
+    def settle(self, max_time: float | None = None, check_every: float = 0.01,
+               gate: bool = True) -> float:
         """Advance with the vessel at rest until the pile is at rest; returns the time taken (s).
 
         "At rest" means an rms particle speed (including omega*r) below
-        ``REST_SPEED`` = 2 mm/s, checked every ``check_every`` seconds.
+        ``REST_SPEED`` = 2 mm/s, checked every ``check_every`` seconds, within
+        ``max_time`` (default ``scene.settle_time_max``).  :attr:`settled` says whether
+        it was reached; if not, a ``RuntimeWarning`` says so.  A scene that cannot come
+        to rest at all (a trough steeper than the wall friction angle with nothing
+        holding the pile at its downhill end) raises ``ValueError`` before anything runs.
 
-        In a non-periodic trough a temporary gate at ``fill_width`` holds the
-        pile against the left wall while it settles and is removed afterwards
-        (disks have no rolling resistance and would otherwise roll away).
+        With ``gate`` in a non-periodic trough, a temporary gate at ``fill_width`` holds
+        the pile against the left wall while it settles (disks have no rolling
+        resistance and would otherwise roll away); the gate is removed on every exit,
+        an exception or ``KeyboardInterrupt`` included.  ``gate=False`` settles without
+        it (e.g. a pile that has already spread past ``fill_width``).
         """
-        max_time = self.scene.settle_time_max if max_time is None else max_time
+        max_time = self.scene.settle_time_max if max_time is None else \
+            V.number("max_time", max_time, "a finite number > 0 (s)", lambda v: v > 0)
+        check_every = V.number("check_every", check_every, "a finite number > 0 (s)",
+                               lambda v: v > 0)
+        self._check_can_rest()
         start = self.time
-        gated = not self.scene.is_periodic and self.scene.fill_width < self.scene.trough_length
-        if gated:   # a retaining gate holds the pile "piled up evenly on the left-hand side"
-            self.world.prm[L.K_GATE] = self.scene.fill_width
-        r = self.scene.major_radius
-        while self.time - start < max_time:
-            self.advance(check_every)
-            st = self.world.state
-            act = self.active
-            speed2 = st[L.P_VX, act] ** 2 + st[L.P_VY, act] ** 2 + (st[L.P_W, act] * r) ** 2
-            if speed2.size == 0 or math.sqrt(speed2.mean()) < REST_SPEED:
-                break
-        if gated:
-            self.world.prm[L.K_GATE] = 0.0
-            self.world.istate[L.I_FORCES_VALID] = 0
+        sc = self.scene
+        gated = gate and not sc.is_periodic and sc.fill_width < sc.trough_length
+        self.settled = False
+        try:
+            if gated:   # a retaining gate holds the pile "piled up evenly on the left-hand side"
+                self.world.prm[L.K_GATE] = sc.fill_width
+            while self.time - start < max_time:
+                self.advance(check_every)
+                if self.rms_speed() < REST_SPEED:
+                    self.settled = True
+                    break
+        finally:
+            if gated:
+                self.world.prm[L.K_GATE] = 0.0
+                self.world.istate[L.I_FORCES_VALID] = 0
+        if not self.settled:
+            warnings.warn(f"scene '{sc.name}' (seed {self.seed}): the pile did not come to rest "
+                          f"within {max_time:g} s (rms speed {self.rms_speed():.3g} m/s >= "
+                          f"{REST_SPEED:g} m/s); Simulation.settled is False", RuntimeWarning,
+                          stacklevel=2)
         return self.time - start
+
+    def rms_speed(self) -> float:
+        """Rms speed (m/s) of the particles in the trough, omega * r included (0 if none)."""
+        st = self.world.state
+        act = self.active
+        if not act.any():
+            return 0.0
+        r = self.scene.major_radius
+        speed2 = st[L.P_VX, act] ** 2 + st[L.P_VY, act] ** 2 + (st[L.P_W, act] * r) ** 2
+        return float(math.sqrt(speed2.mean()))
+
+    def _check_can_rest(self) -> None:
+        """``ValueError`` when the trough is steeper than the wall friction angle and
+        nothing holds the pile at its downhill end (it would slide forever)."""
+        sc = self.scene
+        alpha = sc.trough_angle
+        if abs(math.tan(alpha)) <= sc.friction_pw:
+            return
+        held = (not sc.is_periodic) and (sc.left_wall if alpha > 0 else sc.right_end == "wall")
+        if not held:
+            V.invalid("trough_angle_deg", sc.trough_angle_deg,
+                      f"within the wall friction angle atan(friction_pw) = "
+                      f"{math.degrees(math.atan(sc.friction_pw)):.3g} deg for scene "
+                      f"'{sc.name}' to come to rest (or a wall at its downhill end)")
 
     # ------------------------------------------------------------ drive
     def set_drive(self, amplitude: float, frequency: float, angle_deg: float | None = None,
@@ -283,10 +378,15 @@ class Simulation:
         """Retune the vessel: amplitude (m), frequency (Hz), drive angle to the floor (deg).
 
         The change follows a smoothstep ramp of ``ramp_time`` seconds with
-        accumulated phase, so vessel position and velocity stay continuous.
+        accumulated phase, so vessel position and velocity stay continuous.  The time
+        step must resolve the drive: a frequency above 1 / (``MIN_STEPS_PER_PERIOD`` dt)
+        (``vibrogym.drive_rules``, 10 steps per period) raises ``ValueError``.
         """
         a = V.number("amplitude", amplitude, "a finite number >= 0 (m)", lambda v: v >= 0)
-        f = V.number("frequency", frequency, "a finite number > 0 (Hz)", lambda v: v > 0)
+        f_max = 1.0 / (MIN_STEPS_PER_PERIOD * self.dt)
+        f = V.number("frequency", frequency,
+                     f"a finite number in (0, {f_max:.4g}] Hz (at most 1 / ({MIN_STEPS_PER_PERIOD}"
+                     f" dt) with dt = {self.dt:.3g} s)", lambda v: 0 < v <= f_max)
         cur_a, cur_f, cur_b = drive_values(self.time, self.world.drive)
         if angle_deg is None:
             beta = cur_b
@@ -376,15 +476,20 @@ class Simulation:
         code = int(w.istate[L.I_ERR])
         particle = int(w.istate[L.I_ERR_PARTICLE])
         safe = auto_dt(self.scene)
-        if self.dt <= safe:
-            safe = 0.5 * self.dt
         reason = _ERR_REASONS.get(code, f"error code {code}")
         value = float(w.diag[L.D_ERR_VALUE])
         detail = {L.ERR_OVERLAP: f" (overlap/minor axis = {value:.3g})",
                   L.ERR_ENERGY: f" (unexplained energy gain {value:.3g} J)",
                   L.ERR_SPEED: f" (speed {value:.3g} m/s)"}.get(code, "")
+        if self.dt > safe * (1.0 + 1e-9):
+            advice = (f"; the time step {self.dt:.3g} s exceeds the scene's safe step "
+                      f"{safe:.3g} s: use dt <= {safe:.3g} s (or dt = None)")
+        else:
+            advice = (f"; the time step is not the cause (it is within the scene's safe step "
+                      f"{safe:.3g} s): check the placed state, the drive (amplitude, "
+                      f"frequency) and the contact parameters")
         self._dead = SimulationUnstable(
-            f"simulation of scene '{self.scene.name}' became unstable: {reason}{detail}",
+            f"simulation of scene '{self.scene.name}' became unstable: {reason}{detail}{advice}",
             time=self.time, particle=particle if particle >= 0 else None, dt_used=self.dt,
             dt_safe=safe, reason=reason)
         raise self._dead

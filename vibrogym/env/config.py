@@ -65,13 +65,18 @@ class EnvConfig:
                                      "None or a finite number in [0, control_interval] (s)",
                                      lambda v: 0 <= v <= self.control_interval, none_ok=True))
         V.choice("setpoint_schedule", self.setpoint_schedule, SCHEDULES)
-        for name in ("setpoint", "setpoint_step"):
-            s(self, name, V.number(name, getattr(self, name), "a finite number (m/s)"))
         s(self, "setpoint_step_time", V.number("setpoint_step_time", self.setpoint_step_time,
                                               "a finite number >= 0 (s)", lambda v: v >= 0))
         s(self, "setpoint_range", V.number_pair("setpoint_range", self.setpoint_range,
                                          "(low, high) in m/s with low < high",
                                          lambda lo, hi: True))
+        # the values the schedule uses must lie in setpoint_range (the others need be finite)
+        used = {"constant": ("setpoint",), "step": ("setpoint", "setpoint_step"),
+                "random": ()}[self.setpoint_schedule]
+        for name in ("setpoint", "setpoint_step"):
+            value = getattr(self, name)
+            s(self, name, self.check_setpoint(name, value) if name in used else
+              V.number(name, value, "a finite number (m/s)"))
         for name in ("setpoint_switch_time", "setpoint_scale", "velocity_scale"):
             s(self, name, V.number(name, getattr(self, name), "a finite number > 0",
                                   lambda v: v > 0))
@@ -80,6 +85,12 @@ class EnvConfig:
                                             lambda v: v > 0, none_ok=True))
         s(self, "effort_weight", V.number("effort_weight", self.effort_weight,
                                          "a finite number >= 0", lambda v: v >= 0))
+
+    def check_setpoint(self, name: str, value) -> float:
+        """A setpoint (m/s) within ``setpoint_range``, the env's documented range."""
+        lo, hi = self.setpoint_range
+        return V.number(name, value, f"a finite number in setpoint_range = [{lo:g}, {hi:g}] m/s",
+                        lambda v: lo <= v <= hi)
 
     @property
     def effective_ramp_time(self) -> float:

@@ -112,7 +112,9 @@ class VibroConveyorEnv(gym.Env):
     0.04 m/s), ``"step"`` (``setpoint`` then ``setpoint_step``, 0.08 m/s, from
     ``setpoint_step_time`` = 2.5 s), ``"random"`` (uniform in
     ``setpoint_range`` = (0.01, 0.12) m/s, switching after each interval with
-    probability control_interval / ``setpoint_switch_time`` (1 s)).
+    probability control_interval / ``setpoint_switch_time`` (1 s)).  The setpoints a
+    schedule uses must lie in ``setpoint_range`` (else ``ValueError``).  ``info["settled"]``
+    says whether the episode's pile came to rest within the scene's ``settle_time_max``.
 
     ## Episode End
 
@@ -249,7 +251,7 @@ class VibroConveyorEnv(gym.Env):
         pile = PILES.get(scene, int(k), donor=donor_scene(scene, self.scene),
                               relax=self.cfg.task == "throughput")
         sim = Simulation(scene, seed=int(k), settle=False)
-        sim.place(pile.positions, pile.angles, pile.velocities, pile.angular_velocities)
+        pile.place_into(sim)
         sim.set_drive(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg, ramp_time=0.0)
         self.sim = sim
         self.pile_index = int(k)
@@ -258,6 +260,7 @@ class VibroConveyorEnv(gym.Env):
         self._elapsed = 0.0
         obs = core.observation(self.cfg, self.scales, sim, 0.0, self.task, 0.0, 0.0)
         info = {"time": sim.time, "pile_index": self.pile_index, "dt": sim.dt,
+                "settled": pile.settled,
                 "steps_per_interval": self._n_steps,
                 **{p: getattr(scene, p) for p in PHYSICAL_PARAMS}}
         if self.task is not None:

@@ -9,14 +9,13 @@ parameters is settled starting from that scene's pile (``donor_scene``).
 """
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..scene import Scene
-from ..simulation import REST_SPEED, Simulation
+from ..simulation import Simulation
 
 # scene fields that do not change the particles' shapes, number or the trough's geometry:
 # a pile settled with other values of these is a good start for settling a new one
@@ -30,15 +29,22 @@ def _scene_key(scene: Scene) -> tuple:
 
 @dataclass(frozen=True)
 class Pile:
-    """A settled pile: the arguments of :meth:`Simulation.place`."""
+    """A settled pile: the arguments of :meth:`Simulation.place`, and whether it came to
+    rest within the scene's ``settle_time_max`` (``settled``)."""
     positions: np.ndarray
     angles: np.ndarray
     velocities: np.ndarray
     angular_velocities: np.ndarray
+    settled: bool
 
     @classmethod
     def of(cls, sim: Simulation) -> "Pile":
-        return cls(sim.positions, sim.angles, sim.velocities, sim.angular_velocities)
+        return cls(sim.positions, sim.angles, sim.velocities, sim.angular_velocities,
+                   bool(sim.settled))
+
+    def place_into(self, sim: Simulation) -> None:
+        """Put this pile into ``sim`` (:meth:`Simulation.place`)."""
+        sim.place(self.positions, self.angles, self.velocities, self.angular_velocities)
 
 
 class PileCache:
@@ -87,35 +93,26 @@ class PileCache:
 
     def _build(self, scene: Scene, k: int, donor: Scene | None, relax: bool) -> Pile:
         if donor is not None:
-            start = self.get(donor, k, relax=relax)
+            # the donor's pile (relaxed without the gate when ``relax``) settled in this scene;
+            # a relaxed pile has spread past fill_width, so it is re-settled without the gate
             sim = Simulation(scene, seed=k, settle=False)
-            sim.place(start.positions, start.angles, start.velocities, start.angular_velocities)
-            sim.settle()
+            self.get(donor, k, relax=relax).place_into(sim)
+            sim.settle(gate=not relax)
         else:
             sim = Simulation(scene, seed=k)
-        if relax:
-            relax_pile(sim)
+            if relax:
+                relax_pile(sim)
         return Pile.of(sim)
 
 
-def relax_pile(sim: Simulation, check_every: float = 0.01) -> float:
+def relax_pile(sim: Simulation) -> float:
     """Advance with the vessel at rest and no settling gate until the pile is at rest.
 
-    The same rest criterion as :meth:`Simulation.settle` (rms speed including
-    omega*r below ``REST_SPEED``), at most ``scene.settle_time_max``.  A pile
-    settled behind the gate collapses when the gate goes; relaxing lets that
-    happen before an episode starts.  Returns the time taken (s).
+    :meth:`Simulation.settle` with ``gate=False`` (the same rest criterion, at most
+    ``scene.settle_time_max``).  A pile settled behind the gate collapses when the gate
+    goes; relaxing lets that happen before an episode starts.  Returns the time taken (s).
     """
-    r = sim.scene.major_radius
-    start = sim.time
-    while sim.time - start < sim.scene.settle_time_max:
-        sim.advance(check_every)
-        act = sim.active
-        v, w = sim.velocities[act], sim.angular_velocities[act]
-        speed2 = np.sum(v * v, axis=1) + (w * r) ** 2
-        if speed2.size == 0 or math.sqrt(speed2.mean()) < REST_SPEED:
-            break
-    return sim.time - start
+    return sim.settle(gate=False)
 
 
 def geometric_twin(a: Scene, b: Scene) -> bool:

@@ -60,11 +60,14 @@ class DriveCommand:
 def map_action(action, cfg: EnvConfig) -> DriveCommand:
     """Map an action in [-1, 1]^2 linearly to (amplitude, frequency); see ``VibroConveyorEnv``.
 
-    Entries outside [-1, 1] are clipped (``action_clipped``); a non-finite entry or a
-    wrong shape raises ``ValueError``.  ``max_acceleration`` (on a*(2 pi f)^2) and
+    Entries outside [-1, 1] are clipped (``action_clipped``); a non-finite, boolean or
+    complex entry or a wrong shape raises ``ValueError``.  ``max_acceleration`` (on a*(2 pi f)^2) and
     ``max_stroke`` (on 2a) scale the amplitude down (``drive_limited``).
     """
-    u = np.asarray(action, dtype=np.float64)
+    raw = np.asarray(action)
+    if raw.dtype.kind not in "iuf":
+        V.invalid("action", action, "real numbers (not booleans, complex numbers or strings)")
+    u = raw.astype(np.float64)
     if u.shape != (2,):
         raise ValueError(f"action has shape {u.shape}, expected (2,)")
     if not np.all(np.isfinite(u)):
@@ -128,10 +131,11 @@ def make_task(cfg: EnvConfig, rng: np.random.Generator, options: dict) -> Setpoi
         return None
     sched = options.get("schedule", options.get("setpoint_schedule", cfg.setpoint_schedule))
     V.choice("reset option schedule", sched, SCHEDULES)
-    sp = V.number("reset option setpoint", options.get("setpoint", cfg.setpoint),
-                 "a finite number (m/s)")
-    after = V.number("reset option setpoint_step",
-                         options.get("setpoint_step", cfg.setpoint_step), "a finite number (m/s)")
+    sp, after = options.get("setpoint", cfg.setpoint), options.get("setpoint_step", cfg.setpoint_step)
+    if sched != "random":      # the values this schedule uses lie in setpoint_range
+        sp = cfg.check_setpoint("reset option setpoint", sp)
+    if sched == "step":
+        after = cfg.check_setpoint("reset option setpoint_step", after)
     t_step = V.number("reset option setpoint_step_time",
                      options.get("setpoint_step_time", cfg.setpoint_step_time),
                      "a finite number >= 0 (s)", lambda v: v >= 0)
