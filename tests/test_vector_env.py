@@ -60,7 +60,7 @@ def test_same_step_autoreset_reports_final_observation():
     venv.step(actions(rng, 2))
     obs, _, _, trunc, info = venv.step(actions(rng, 2))
     assert trunc.all()
-    assert info["_final_obs"].all() and info["final_obs"].shape == obs.shape
+    assert info["_final_obs"].all() and np.stack(info["final_obs"]).shape == obs.shape
     assert not np.array_equal(info["final_obs"], obs)     # obs is already the next episode's
     obs2, _, _, trunc2, _ = venv.step(actions(rng, 2))
     assert not trunc2.any()

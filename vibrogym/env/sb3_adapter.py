@@ -2,8 +2,9 @@
 
 SB3 expects the old vector API: ``step`` returns (obs, rewards, dones, infos)
 with one info dict per sub-env, finished sub-envs already reset, the last
-observation of a finished episode in ``info["terminal_observation"]`` and
-``info["TimeLimit.truncated"]`` for time limits.  The adapter runs the vector
+observation of a finished episode in ``info["terminal_observation"]``,
+``info["TimeLimit.truncated"]`` for time limits and the new episode's reset info in
+``reset_infos``, as SB3's ``DummyVecEnv`` does.  The adapter runs the vector
 env in ``SAME_STEP`` autoreset mode, which gives exactly that.  Requires the
 ``rl`` extra (stable-baselines3).
 """
@@ -64,27 +65,44 @@ class SB3VecEnv(VecEnv):
         obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)
         dones = np.logical_or(terminated, truncated)
         per_env = _split_infos(infos, self.num_envs)
-        final = infos.get("final_obs")
-        for i in np.flatnonzero(dones):
-            per_env[i]["terminal_observation"] = final[i]
-            per_env[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+        for i in np.flatnonzero(dones):    # SB3: the last step's info; the reset's info aside
+            reset_info = per_env[i]
+            step_info = reset_info.pop("final_info")
+            step_info["terminal_observation"] = reset_info.pop("final_obs")
+            step_info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            self.reset_infos[i] = reset_info
+            per_env[i] = step_info
         return obs, rewards.astype(np.float32), dones, per_env
 
     def close(self) -> None:
         self.venv.close()
 
+    # the sub-envs: a native vector env's ``envs``; any other vector env counts as one
+    def _targets(self, indices) -> list:
+        envs = getattr(self.venv, "envs", None)
+        if envs is None:
+            return [self.venv for _ in self._get_indices(indices)]
+        return [envs[i] for i in self._get_indices(indices)]
+
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        return [getattr(self.venv, attr_name) for _ in self._get_indices(indices)]
+        """The attribute of each sub-env (through its wrappers), as SB3's DummyVecEnv."""
+        return [env.get_wrapper_attr(attr_name) for env in self._targets(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self.venv, attr_name, value)
+        """Set the attribute on each sub-env of ``indices``."""
+        for env in self._targets(indices):
+            setattr(env, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        fn = getattr(self.venv, method_name)
-        return [fn(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+        """Call the method of each sub-env of ``indices``; one result per sub-env."""
+        return [env.get_wrapper_attr(method_name)(*method_args, **method_kwargs)
+                for env in self._targets(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
+        """Whether each sub-env is wrapped by ``wrapper_class`` (the native vector env's
+        sub-envs are bare, so False unless a wrapper was put around them)."""
+        from stable_baselines3.common.env_util import is_wrapped
+        return [is_wrapped(env, wrapper_class) for env in self._targets(indices)]
 
     def get_images(self):
         frames = self.venv.render()

@@ -9,8 +9,10 @@ step for step the single env reset with seed s + i.
 
 Autoreset: ``NEXT_STEP`` (default; a finished sub-env is reset on the next
 ``step`` call, which returns its first observation with reward 0) or
-``SAME_STEP`` (reset inside the step that finished it; the last observation
-and info are in ``infos["final_obs"]`` / ``infos["final_info"]``).  Truncation
+``SAME_STEP`` (reset inside the step that finished it: as in gymnasium's
+``SyncVectorEnv``, that sub-env's entries of ``infos`` are its new episode's reset
+info, and its last observation and step info are in ``infos["final_obs"]`` /
+``infos["final_info"]``).  Truncation
 after ``max_episode_steps`` is handled here.
 """
 from __future__ import annotations
@@ -108,11 +110,10 @@ class VibroConveyorVectorEnv(VectorEnv):
         rewards = np.zeros(n, dtype=np.float64)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
-        infos: dict = {}
+        env_infos: list = [None] * n
         restarting = self._needs_reset.copy()         # NEXT_STEP: reset instead of stepping
         for i in np.flatnonzero(restarting):
-            obs[i], info = self._reset_one(int(i))
-            infos = self._add_info(infos, info, int(i))
+            obs[i], env_infos[i] = self._reset_one(int(i))
         pending = {}
         todo = np.zeros(n, dtype=np.int64)
         for i in range(n):
@@ -121,34 +122,21 @@ class VibroConveyorVectorEnv(VectorEnv):
                 todo[i] = self.envs[i].steps_per_interval
         self.batch.step(todo)
         for i, job in pending.items():
-            o, r, term, _trunc, info = self.envs[i].finish_step(job)
+            o, r, term, _trunc, env_infos[i] = self.envs[i].finish_step(job)
             self._elapsed[i] += 1
             obs[i], rewards[i], terminated[i] = o, r, term
             truncated[i] = (self.max_episode_steps is not None
                             and self._elapsed[i] >= self.max_episode_steps and not term)
-            infos = self._add_info(infos, info, i)
         done = terminated | truncated
-        if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP and done.any():
-            final_obs = np.zeros((n,) + self.single_observation_space.shape,
-                                 dtype=self.single_observation_space.dtype)
-            final_info: dict = {}
-            for i in np.flatnonzero(done):
-                final_obs[i] = obs[i]
-                final_info = self._add_info(final_info, self._info_at(infos, i), int(i))
-                obs[i], reset_info = self._reset_one(int(i))
-            infos["final_obs"] = final_obs
-            infos["_final_obs"] = done.copy()
-            infos["final_info"] = final_info
-            infos["_final_info"] = done.copy()
-        else:
-            self._needs_reset = done
+        same_step = self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+        infos: dict = {}
+        for i in range(n):        # the order and shapes of gymnasium's SyncVectorEnv
+            if same_step and done[i]:
+                infos = self._add_info(infos, {"final_obs": obs[i], "final_info": env_infos[i]}, i)
+                obs[i], env_infos[i] = self._reset_one(i)
+            infos = self._add_info(infos, env_infos[i], i)
+        self._needs_reset = np.zeros(n, dtype=bool) if same_step else done
         return np.stack(obs), rewards, terminated, truncated, infos
-
-    @staticmethod
-    def _info_at(infos: dict, i: int) -> dict:
-        return {k: v[i] for k, v in infos.items()
-                if not k.startswith("_") and not isinstance(v, dict) and infos.get("_" + k,
-                                                                                  [True] * (i + 1))[i]}
 
     # ----------------------------------------------------------------- render
     def render(self):
