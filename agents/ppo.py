@@ -1,7 +1,7 @@
 """PPO baseline (Stable-Baselines3) on the native vector env: ``train`` and ``evaluate``.
 
     python agents/ppo.py train --total-timesteps 100000 --num-envs 8 --out agents/models/ppo
-    python agents/ppo.py evaluate --out agents/models/ppo --episodes 5
+    python agents/ppo.py evaluate --out agents/models/ppo --episodes 5 --json
     python agents/ppo.py train --seeds 0,1,2,3 --workers 2 --out runs/ppo   # one job per seed
     python agents/ppo.py train --seeds 0:15 --address tcp://scheduler:8786 --out runs/ppo
 
@@ -17,6 +17,14 @@ Scale-out: ``--seeds`` (a list or FIRST:LAST) trains one job per seed, into
 ``OUT/seed_<k>``, on the distributed engine of ``vibrogym sweep`` (a local Dask
 cluster of ``--workers`` single-thread processes, or the scheduler at ``--address``):
 a user who outgrows one machine changes one flag.
+
+Evaluation runs the saved model as a :class:`vibrogym.control.SB3Policy` (deterministic
+actions, observations normalised with the saved statistics) in the one episode loop,
+:func:`vibrogym.control.run_episode`, on the env of the model's training record
+(``train.json``: env id and env kwargs) unless ``--env-id`` or an env flag given on the
+command line overrides it (env flags override single kwargs, ``--env-kwargs`` is merged
+in).  A missing or unreadable model or record is one line on stderr and exit status 2;
+``--json`` prints one JSON object (null for an undefined number, never NaN).
 """
 from __future__ import annotations
 
@@ -54,6 +62,9 @@ class PPOArgs:
     seeds: str = ""                                       # train: one job per seed (0,1 or 0:7)
     workers: int = 0                                      # local Dask workers for --seeds (0 = all cores)
     address: str = ""                                     # Dask scheduler for --seeds
+    json: bool = False                                    # print one JSON object
+    given: frozenset = field(default=frozenset(), compare=False, repr=False,
+                             metadata={"cli": False})     # the flags given on the command line
 
     def env_config(self) -> dict:
         kw = dict(fidelity=self.fidelity, control_interval=self.control_interval)
@@ -67,19 +78,22 @@ def parse_args(argv=None) -> PPOArgs:
     parser = argparse.ArgumentParser(description="PPO baseline for the vibrogym envs")
     parser.add_argument("command", choices=("train", "evaluate"))
     for f in dataclasses.fields(PPOArgs):
-        if f.name == "command":
+        if f.name == "command" or not f.metadata.get("cli", True):
             continue
         flag = "--" + f.name.replace("_", "-")
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        # no defaults here: what was given is known, the dataclass fills in the rest
         if f.type in ("bool", bool):
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default)
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction,
+                                default=argparse.SUPPRESS)
         elif f.type in ("dict", dict):
-            parser.add_argument(flag, type=json.loads, default=default, help="JSON object")
+            parser.add_argument(flag, type=json.loads, default=argparse.SUPPRESS,
+                                help="JSON object")
         else:
             kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str)
                                                           else f.type.__name__]
-            parser.add_argument(flag, type=kind, default=default)
-    return PPOArgs(**vars(parser.parse_args(argv)))
+            parser.add_argument(flag, type=kind, default=argparse.SUPPRESS)
+    given = vars(parser.parse_args(argv))
+    return PPOArgs(**given, given=frozenset(given) - {"command"})
 
 
 def load_hyperparams(path: str, env_id: str) -> dict:
@@ -144,41 +158,111 @@ def train(args: PPOArgs) -> dict:
     return summary
 
 
-def evaluate(args: PPOArgs) -> dict:
-    import gymnasium as gym
-    import numpy as np
+class ModelError(ValueError):
+    """A saved model, its statistics or its training record is missing or unreadable."""
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(f"{type(exc).__name__}: {exc}".split())
+
+
+def load_record(model_dir) -> dict | None:
+    """The training record ``train.json`` of ``model_dir`` (None if there is none)."""
+    path = Path(model_dir) / "train.json"
+    if not path.exists():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ModelError(f"cannot read the training record {path}: {_one_line(exc)}") from None
+    if not isinstance(record, dict) or not isinstance(record.get("env_id"), str) \
+            or not isinstance(record.get("env_kwargs", {}), dict):
+        raise ModelError(f"the training record {path} is corrupt: it needs a string env_id "
+                         "and a dict env_kwargs")
+    return record
+
+
+def load_model(model_dir):
+    """The model saved in ``model_dir`` as a Controller, and its training record.
+
+    Returns ``(policy, record)``: a :class:`vibrogym.control.SB3Policy` over ``model.zip``
+    with ``vecnormalize.pkl`` when present, and :func:`load_record` (None without
+    ``train.json``).  Raises :class:`ModelError` (one line) when a file is missing or
+    unreadable.
+    """
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vibrogym.control import SB3Policy
+    torch.set_num_threads(1)
+    out = Path(model_dir)
+    zip_path = out / "model.zip"
+    if not zip_path.is_file():
+        raise ModelError(f"no PPO model at {zip_path} (train one with `python agents/ppo.py "
+                         f"train --out {out}`)")
+    record = load_record(out)
+    try:
+        model = PPO.load(zip_path, device="cpu")
+    except Exception as exc:    # noqa: BLE001 - SB3 raises anything on a bad zip
+        raise ModelError(f"cannot load the PPO model {zip_path}: {_one_line(exc)}") from None
+    norm = out / "vecnormalize.pkl"
+    try:
+        policy = SB3Policy(model, norm if norm.exists() else None)
+    except Exception as exc:    # noqa: BLE001 - unpickling raises anything on a bad file
+        raise ModelError(f"cannot load the VecNormalize statistics {norm}: "
+                         f"{_one_line(exc)}") from None
+    return policy, record
+
+
+def evaluation_env(args: PPOArgs, record: dict | None) -> tuple[str, dict]:
+    """(env id, env kwargs) of an evaluation: the training record's unless the command line
+    overrides them (``args.given``)."""
+    if record is None:
+        if "env_id" not in args.given:
+            raise ModelError(f"{Path(args.out) / 'train.json'} is missing: give --env-id and "
+                             "the env flags the model was trained with")
+        return args.env_id, args.env_config()
+    env_id = args.env_id if "env_id" in args.given else record["env_id"]
+    kw = dict(record.get("env_kwargs", {}))
+    for name in ("fidelity", "control_interval", "n_particles"):
+        if name in args.given:
+            kw[name] = getattr(args, name)
+    if kw.get("n_particles") == 0:               # 0 = the env's default
+        kw.pop("n_particles")
+    if "env_kwargs" in args.given:
+        kw.update(args.env_kwargs)
+    return env_id, kw
+
+
+def evaluate(args: PPOArgs) -> dict:
+    """Episodes of the saved model on its env (see the module docstring); a summary dict."""
+    import gymnasium as gym
+    import numpy as np
 
     import vibrogym  # noqa: F401
-    torch.set_num_threads(1)
-    out = Path(args.out)
-    model = PPO.load(out / "model.zip", device="cpu")
-    stats = None
-    if (out / "vecnormalize.pkl").exists():
-        stats = VecNormalize.load(str(out / "vecnormalize.pkl"), _vec_env(
-            dataclasses.replace(args, num_envs=1)))
-        stats.training = False
-        stats.norm_reward = False
-    env = gym.make(f"vibrogym:{args.env_id.split(':')[-1]}", **args.env_config())
-    returns, errors = [], []
+    from vibrogym.control import run_episode
+    policy, record = load_model(args.out)
+    env_id, kw = evaluation_env(args, record)
+    env = gym.make(f"vibrogym:{env_id.split(':')[-1]}", **kw)
+    setpoint_task = "setpoint" in env.unwrapped.obs_names
+    keys = ("time", "conveying_velocity", "throughput") + (("setpoint",) if setpoint_task else ())
+    returns, errors, throughputs = [], [], []
     for ep in range(args.episodes):
-        obs, info = env.reset(seed=args.seed + ep)
-        done, ret, err = False, 0.0, []
-        while not done:
-            o = stats.normalize_obs(obs[None]) if stats is not None else obs[None]
-            action, _ = model.predict(o, deterministic=True)
-            obs, r, term, trunc, info = env.step(action[0])
-            ret += r
-            if "setpoint" in info and info["time"] > 1.0:
-                err.append(abs(info["conveying_velocity"] - info["setpoint"]) / info["setpoint"])
-            done = term or trunc
-        returns.append(ret)
-        errors.append(float(np.mean(err)) if err else float("nan"))
-    return {"episodes": args.episodes, "mean_return": float(np.mean(returns)),
-            "std_return": float(np.std(returns)), "tracking_error": float(np.nanmean(errors)),
-            "tracking_error_std": float(np.nanstd(errors))}
+        e = run_episode(env, policy, seed=args.seed + ep, record=keys)
+        returns.append(e.episode_return)
+        throughputs.append(float(np.mean(e.info["throughput"])))
+        if setpoint_task:
+            late = e.info["time"] > 1.0
+            err = np.abs(e.info["conveying_velocity"] - e.info["setpoint"]) / e.info["setpoint"]
+            errors.append(float(np.mean(err[late])) if late.any() else None)
+    env.close()
+    known = [x for x in errors if x is not None]
+    return {"env_id": env_id, "env_kwargs": kw,
+            "trained_env_id": None if record is None else record["env_id"],
+            "episodes": args.episodes, "mean_return": float(np.mean(returns)),
+            "std_return": float(np.std(returns)), "throughput": float(np.mean(throughputs)),
+            "tracking_error": float(np.mean(known)) if known else None,
+            "tracking_error_std": float(np.std(known)) if known else None}
 
 
 def _train_job(args: PPOArgs) -> dict:
@@ -203,12 +287,21 @@ def train_many(args: PPOArgs) -> list[dict]:
 
 
 def main(argv=None) -> int:
+    from vibrogym.control import json_text
     args = parse_args(argv)
-    if args.command == "train":
-        result = train_many(args) if args.seeds else train(args)
+    try:
+        if args.command == "train":
+            result = train_many(args) if args.seeds else train(args)
+        else:
+            result = evaluate(args)
+    except ValueError as exc:          # bad input or model (ModelError): one line, status 2
+        print(f"ppo.py {args.command}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json_text(result))
     else:
-        result = evaluate(args)
-    print(json.dumps(result, indent=1))
+        for row in result if isinstance(result, list) else [result]:
+            print(", ".join(f"{k} = {v}" for k, v in row.items()))
     return 0
 
 
