@@ -20,9 +20,17 @@ Two ways to use one object::
     rec.conveying_velocity                     # V_m of each interval (m/s)
 
     env = gymnasium.make("vibrogym:VibroConveyor-v0", angle_deg=pol.angle_deg)
-    obs, _ = env.reset(seed=0)
-    obs, *_ = env.step(pol.act(obs, env))      # action = inverse of the env's linear map
-    rec = pol.run_env(env, seed=0)             # or a whole episode
+    ep = vibrogym.control.run_episode(env, pol, seed=0, max_steps=pol.intervals(0.05),
+                                      record=("amplitude", "conveying_velocity"))
+
+On an env a schedule is a :class:`vibrogym.control.Controller`: ``reset(obs, info, env)``
+takes the env's action ranges, drive limits and angle and restarts the schedule's clock;
+``act(obs, info)`` gives the action of the next interval (``obs`` is ignored).
+:meth:`OpenLoopPolicy.action_at` maps a schedule time to an action directly.
+
+:class:`SetpointLookup` is the open-loop reference of the setpoint task: the constant
+drive that a sweep says gives the setpoint the env announces (a lookup table, the
+"volumetric mode" of a feeder), with no feedback of the measured V_m.
 
 Time: the schedule's clock starts at 0 at the start of :meth:`run` (or at the
 env's reset) and counts whole control intervals, t_k = k * interval, so a
@@ -33,7 +41,7 @@ start of each interval and held for it (the Simulation ramps to it over
 
 Drive angle: the env's drive angle is fixed per env (its ``angle_deg``
 keyword, default 30 deg) and an action sets only amplitude and frequency, so a
-policy acting on an env must have the same ``angle_deg``; :meth:`act` raises
+policy acting on an env must have the same ``angle_deg``; :meth:`reset` raises
 ``ValueError`` otherwise.  A wanted drive outside the env's ``amplitude_range``
 or ``frequency_range`` (or above its ``max_acceleration`` / ``max_stroke``) cannot
 be reached: the action is clipped to [-1, 1], an :class:`OpenLoopRangeWarning`
@@ -47,8 +55,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vibrogym.env import task as core      # V_m over an interval: the env's definition
+from vibrogym.validation import invalid, number
+
 __all__ = ["OpenLoopPolicy", "OpenLoopRecord", "OpenLoopRangeWarning", "ConstantDrive",
-           "AmplitudeStaircase", "FrequencyStaircase", "Chirp", "drive_to_action"]
+           "AmplitudeStaircase", "FrequencyStaircase", "Chirp", "SetpointLookup",
+           "drive_to_action", "env_config", "announced_setpoint"]
 
 # default ranges of the env's action map (vibrogym.env.task.EnvConfig)
 DEFAULT_AMPLITUDE_RANGE = (2e-5, 3e-4)
@@ -60,36 +72,29 @@ class OpenLoopRangeWarning(UserWarning):
     """The wanted drive lies outside what the environment's action can reach."""
 
 
-def _num(name, value, allowed, ok=lambda v: True) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(float(value)) or not ok(float(value)):
-        raise ValueError(f"{name} = {value!r} is invalid: must be {allowed}")
-    return float(value)
-
-
 def _amplitude(name, v):
-    return _num(name, v, "a finite number >= 0 (m)", lambda x: x >= 0)
+    return number(name, v, "a finite number >= 0 (m)", lambda x: x >= 0)
 
 
 def _frequency(name, v):
-    return _num(name, v, "a finite number > 0 (Hz)", lambda x: x > 0)
+    return number(name, v, "a finite number > 0 (Hz)", lambda x: x > 0)
 
 
 def _angle(v):
-    return _num("angle_deg", v, "in [-90, 90] (deg)", lambda x: -90 <= x <= 90)
+    return number("angle_deg", v, "in [-90, 90] (deg)", lambda x: -90 <= x <= 90)
 
 
 def _positive(name, v):
-    return _num(name, v, "a finite number > 0 (s)", lambda x: x > 0)
+    return number(name, v, "a finite number > 0 (s)", lambda x: x > 0)
 
 
 def _levels(name, values, check) -> tuple:
     try:
         vals = list(values)
     except TypeError:
-        raise ValueError(f"{name} = {values!r} is invalid: must be a non-empty sequence") from None
+        vals = []
     if not vals:
-        raise ValueError(f"{name} = {values!r} is invalid: must be a non-empty sequence")
+        invalid(name, values, "a non-empty sequence")
     return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(vals))
 
 
@@ -153,10 +158,12 @@ class OpenLoopPolicy:
     duration: float | None = None
 
     def __init__(self):
-        self.out_of_range = False       # last act / __call__ wanted an unreachable drive
+        self.out_of_range = False       # the last action_at wanted an unreachable drive
         self.n_out_of_range = 0         # how many calls did
         self._ranges = (DEFAULT_AMPLITUDE_RANGE, DEFAULT_FREQUENCY_RANGE)
         self._limits = (None, None)     # (max_acceleration, max_stroke) of a bound env
+        self._interval = None           # control interval of a bound env (s)
+        self.k = 0                      # intervals acted since reset
 
     # ----------------------------------------------------------- schedule
     def drive_at(self, t: float) -> tuple[float, float, float]:
@@ -178,8 +185,6 @@ class OpenLoopPolicy:
         ``ramp_time = min(0.02, interval / 2)`` unless given, then
         ``sim.advance(interval)``.  Returns an :class:`OpenLoopRecord`.
         """
-        from vibrogym.env import task as core    # V_m over an interval: the env's definition
-
         interval = _positive("interval", interval)
         if duration is None:
             duration = self.duration
@@ -188,7 +193,7 @@ class OpenLoopPolicy:
                                  "give the run's duration in s (the schedule has no end)")
         duration = _positive("duration", duration)
         ramp = min(0.02, interval / 2.0) if ramp_time is None else \
-            _num("ramp_time", ramp_time, "a finite number >= 0 (s)", lambda v: v >= 0)
+            number("ramp_time", ramp_time, "a finite number >= 0 (s)", lambda v: v >= 0)
         n = max(1, int(round(duration / interval)))
         rows = {k: [] for k in ("t", "ts", "drive", "applied", "v", "out")}
         for k in range(n):
@@ -212,11 +217,12 @@ class OpenLoopPolicy:
 
     # ----------------------------------------------------------- env
     def bind(self, env) -> "OpenLoopPolicy":
-        """Take the action ranges, drive limits and angle of ``env`` for :meth:`__call__`."""
-        cfg = self._config(env)
+        """Take the action ranges, drive limits and angle of ``env`` for :meth:`action_at`."""
+        cfg = env_config(env)
         self._check_angle(cfg)
         self._ranges = (cfg.amplitude_range, cfg.frequency_range)
         self._limits = (cfg.max_acceleration, cfg.max_stroke)
+        self._interval = cfg.control_interval
         return self
 
     def action_at(self, t: float) -> np.ndarray:
@@ -244,71 +250,29 @@ class OpenLoopPolicy:
                           "the action is clipped", OpenLoopRangeWarning, stacklevel=3)
         return action
 
-    def __call__(self, obs, t: float) -> np.ndarray:
-        """``policy(obs, t)``: the action for schedule time ``t`` (``obs`` is ignored)."""
+    def reset(self, obs, info, env) -> None:
+        """Controller protocol: bind to ``env`` and restart the schedule's clock at 0."""
+        self.bind(env)
+        self.k = 0
+
+    def act(self, obs, info) -> np.ndarray:
+        """Controller protocol: the action of the next interval, t = k * control_interval."""
+        if self._interval is None:
+            raise RuntimeError(f"{type(self).__name__}.act() called before reset(obs, info, env)")
+        t = self.time
+        self.k += 1
         return self.action_at(t)
 
-    def act(self, obs, env) -> np.ndarray:
-        """The action for ``env``'s current control interval (``obs`` is ignored).
+    @property
+    def time(self) -> float:
+        """Schedule time of the next :meth:`act` (completed intervals * control_interval)."""
+        return self.k * (self._interval or 0.0)
 
-        ``env`` is a ``VibroConveyor-v0`` env (wrapped or not) or its native vector
-        env (then one action row per sub-env, each at that sub-env's time).
-        """
-        base = env.unwrapped
-        subs = getattr(base, "envs", None)
-        if subs is not None:                  # native vector env
-            return np.stack([self.act(None, sub) for sub in subs])
-        self.bind(base)
-        return self.action_at(self.env_time(base))
-
-    @staticmethod
-    def env_time(env) -> float:
-        """Schedule time of ``env``'s next interval: completed intervals * control_interval."""
-        base = env.unwrapped
-        if base.sim is None:
-            raise RuntimeError("the env has no simulation yet: call env.reset() first")
-        k = round(base.sim.time / (base.steps_per_interval * base.sim.dt))
-        return k * base.cfg.control_interval
-
-    def run_env(self, env, seed: int | None = None, n_steps: int | None = None,
-                options: dict | None = None) -> OpenLoopRecord:
-        """One episode of ``env`` under this policy: reset, then step until ``n_steps``
-        (default: the schedule's duration in intervals, else until the episode ends)."""
-        obs, _ = env.reset(seed=seed, options=options)
-        base = env.unwrapped
-        if n_steps is None and self.duration is not None:
-            n_steps = max(1, int(round(self.duration / base.cfg.control_interval)))
-        rows = {k: [] for k in ("t", "ts", "drive", "applied", "v", "out", "u", "r")}
-        k = 0
-        while n_steps is None or k < n_steps:
-            t = self.env_time(base)
-            rows["ts"].append(base.sim.time)
-            action = self.act(obs, env)
-            obs, rew, term, trunc, info = env.step(action)
-            rows["t"].append(t)
-            rows["drive"].append(self.drive_at(t))
-            rows["applied"].append((info["amplitude"], info["frequency"], base.cfg.angle_deg))
-            rows["v"].append(info["conveying_velocity"])
-            rows["out"].append(info["n_discharged"])
-            rows["u"].append(action)
-            rows["r"].append(rew)
-            k += 1
-            if term or trunc:
-                break
-        return OpenLoopRecord(np.array(rows["t"]), np.array(rows["ts"]), np.array(rows["drive"]),
-                              np.array(rows["applied"]), np.array(rows["v"]),
-                              np.array(rows["out"], dtype=np.int64), np.array(rows["u"]),
-                              np.array(rows["r"]),
-                              meta={"policy": repr(self), "interval": base.cfg.control_interval})
-
-    # ----------------------------------------------------------- helpers
-    @staticmethod
-    def _config(env):
-        cfg = getattr(env.unwrapped, "cfg", None)
-        if cfg is None:
-            raise ValueError(f"env = {env!r} is invalid: must be a vibrogym conveyor env "
-                             "(VibroConveyor-v0 or VibroConveyorThroughput-v0)")
-        return cfg
+    def intervals(self, control_interval: float) -> int:
+        """The schedule's ``duration`` in control intervals (at least 1)."""
+        if self.duration is None:
+            raise ValueError(f"{type(self).__name__} has no duration: give the number of steps")
+        return max(1, int(round(self.duration / _positive("control_interval", control_interval))))
 
     def _check_angle(self, cfg) -> None:
         if abs(cfg.angle_deg - self.angle_deg) > 1e-9:
@@ -316,6 +280,25 @@ class OpenLoopPolicy:
                              f"env drives at angle_deg = {cfg.angle_deg:g} (fixed per env, not "
                              "an action): make the env with angle_deg="
                              f"{self.angle_deg:g} or the policy with angle_deg={cfg.angle_deg:g}")
+
+
+def env_config(env):
+    """The :class:`vibrogym.env.task.EnvConfig` of a conveyor env (wrapped or not)."""
+    cfg = getattr(getattr(env, "unwrapped", env), "cfg", None)
+    if cfg is None:
+        invalid("env", env, "a vibrogym conveyor env (VibroConveyor-v0 or "
+                "VibroConveyorThroughput-v0)")
+    return cfg
+
+
+def announced_setpoint(obs, env) -> float:
+    """The setpoint (m/s) the env announces in ``obs`` for the next interval."""
+    base = getattr(env, "unwrapped", env)
+    names = getattr(base, "obs_names", ())
+    if "setpoint" not in names:
+        invalid("env", env, "a setpoint-task env (VibroConveyor-v0): its observation has "
+                "no setpoint")
+    return float(obs[names.index("setpoint")]) * base.scales.velocity
 
 
 class ConstantDrive(OpenLoopPolicy):
@@ -411,3 +394,55 @@ class Chirp(OpenLoopPolicy):
     def drive_at(self, t):
         s = min(max(t / self.duration, 0.0), 1.0)
         return self.amplitude, self.f_start + (self.f_end - self.f_start) * s, self.angle_deg
+
+
+class SetpointLookup:
+    """Open-loop reference of the setpoint task: the amplitude a sweep says gives the setpoint.
+
+    ``amplitudes`` (m) and ``velocities`` (V_m, m/s) are a constant-drive sweep at
+    ``frequency`` (Hz); the curve is made monotone (running maximum) for the inversion.
+    Each interval the controller holds the amplitude for the setpoint the env announces
+    (so it follows a step schedule at the step), with no feedback of the measured V_m.
+    A :class:`vibrogym.control.Controller`.
+    """
+
+    def __init__(self, amplitudes, velocities, frequency: float = 100.0):
+        a = np.asarray(_levels("amplitudes", amplitudes, _amplitude))
+        v = np.asarray(_levels("velocities", velocities,
+                               lambda n, x: number(n, x, "a finite number (m/s)")))
+        if a.size != v.size or np.any(np.diff(a) <= 0):
+            invalid("amplitudes", amplitudes, "increasing, one per velocity")
+        self.amplitudes, self.velocities = a, np.maximum.accumulate(v)
+        self.frequency = _frequency("frequency", frequency)
+        self.env = None
+
+    def __repr__(self) -> str:
+        return f"SetpointLookup({self.amplitudes.size} points, frequency={self.frequency:g})"
+
+    def amplitude_for(self, setpoint: float) -> float:
+        """Smallest swept amplitude whose V_m reaches the setpoint (linear between sweep
+        points); a setpoint outside the swept V_m range takes the nearest end, with a
+        warning."""
+        a, v = self.amplitudes, self.velocities
+        if not v[0] <= setpoint <= v[-1]:
+            warnings.warn(f"setpoint {setpoint * 1e3:.1f} mm/s is outside the swept V_m range "
+                          f"{v[0] * 1e3:.1f}..{v[-1] * 1e3:.1f} mm/s: holding the "
+                          "nearest end of the sweep", OpenLoopRangeWarning, stacklevel=2)
+        k = int(np.searchsorted(v, setpoint))          # first point with v >= setpoint
+        if k <= 0:
+            return float(a[0])
+        if k >= len(v):
+            return float(a[-1])
+        w = 0.0 if v[k] == v[k - 1] else (setpoint - v[k - 1]) / (v[k] - v[k - 1])
+        return float(a[k - 1] + w * (a[k] - a[k - 1]))
+
+    def reset(self, obs, info, env) -> None:
+        env_config(env)
+        announced_setpoint(obs, env)                   # a setpoint task, or raise now
+        self.env = env
+
+    def act(self, obs, info) -> np.ndarray:
+        cfg = env_config(self.env)
+        action, _ok = drive_to_action(self.amplitude_for(announced_setpoint(obs, self.env)),
+                                      self.frequency, cfg.amplitude_range, cfg.frequency_range)
+        return action

@@ -20,6 +20,9 @@ The law (velocity form, so anti-windup is natural): each interval,
 amplitude range and the drive limits (max acceleration a (2 pi f)^2, max stroke 2a);
 when the output saturates the integral stops growing (the velocity form holds the
 last achievable value), so leaving saturation is immediate.  SI units.
+
+On an env the controller is a :class:`vibrogym.control.Controller`; episodes run with
+:func:`vibrogym.control.run_episode` (``run_episode(env, pi, seed=1, record=...)``).
 """
 from __future__ import annotations
 
@@ -28,7 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.open_loop import drive_to_action
+from agents.open_loop import AmplitudeStaircase, announced_setpoint, drive_to_action, env_config
+from vibrogym.control import run_episode
+from vibrogym.validation import integer, invalid, number, number_pair
 
 
 @dataclass(frozen=True)
@@ -42,7 +47,7 @@ class FOPDT:
 def simc_gains(model: FOPDT, interval: float, tau_c: float | None = None) -> tuple[float, float]:
     """SIMC PI gains (Kc in m per (m/s), tau_I in s) for ``model`` sampled every ``interval`` s."""
     if model.gain <= 0 or model.time_constant <= 0:
-        raise ValueError(f"model = {model!r} is invalid: gain and time constant must be > 0")
+        invalid("model", model, "a FOPDT with gain and time constant > 0")
     tau_c = max(model.dead_time, interval) if tau_c is None else tau_c
     kc = model.time_constant / (model.gain * (tau_c + model.dead_time))
     tau_i = min(model.time_constant, 4.0 * (tau_c + model.dead_time))
@@ -61,9 +66,8 @@ def identify_fopdt(velocities, interval: float, k_step: int, a0: float, a1: floa
     (V_m is an interval average, a faster response is not resolved).
     """
     v = np.asarray(velocities, dtype=float)
-    if not 2 <= k_step <= v.size - 3:
-        raise ValueError(f"k_step = {k_step!r} is invalid: need >= 2 intervals before the step "
-                         "and >= 3 after it")
+    integer("k_step", k_step, f"an integer in [2, {v.size - 3}] (>= 2 intervals before the "
+            "step and >= 3 after it)", lambda k: 2 <= k <= v.size - 3)
     y0 = float(v[k_step // 2:k_step].mean())
     after = v[k_step:]
     y1 = float(after[-max(1, after.size // 3):].mean())
@@ -81,37 +85,71 @@ def identify_fopdt(velocities, interval: float, k_step: int, a0: float, a1: floa
 
 
 class PIController:
-    """PI on V_m through the amplitude; frequency fixed.  Acts on ``VibroConveyor-v0``."""
+    """PI on V_m through the amplitude; frequency fixed.  A :class:`vibrogym.control.Controller`
+    of ``VibroConveyor-v0``.
 
-    def __init__(self, kc: float, tau_i: float, frequency: float, interval: float,
+    On an env, :meth:`reset` takes the env's control interval, action ranges and drive
+    limits (they override the constructor's, which serve :meth:`update` without an env);
+    each :meth:`act` after the first updates the law with the V_m measured over the last
+    interval (``info["conveying_velocity"]``) against the setpoint the env announces for
+    the next one, and returns the action of the new amplitude.
+    """
+
+    def __init__(self, kc: float, tau_i: float, frequency: float, interval: float | None = None,
                  amplitude_range=(2e-5, 3e-4), frequency_range=(40.0, 120.0),
                  initial_amplitude: float | None = None, max_acceleration: float | None = None,
                  max_stroke: float | None = None):
-        for name, value in (("kc", kc), ("tau_i", tau_i), ("frequency", frequency),
-                            ("interval", interval)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} = {value!r} is invalid: must be a finite number > 0")
-        self.kc, self.tau_i = float(kc), float(tau_i)
-        self.frequency, self.interval = float(frequency), float(interval)
-        self.amplitude_range = tuple(amplitude_range)
-        self.frequency_range = tuple(frequency_range)
-        self.max_acceleration, self.max_stroke = max_acceleration, max_stroke
-        self.initial_amplitude = initial_amplitude
-        self.reset()
+        positive = "a finite number > 0"
+        self.kc = number("kc", kc, positive, lambda v: v > 0)
+        self.tau_i = number("tau_i", tau_i, positive, lambda v: v > 0)
+        self.frequency = number("frequency", frequency, positive + " (Hz)", lambda v: v > 0)
+        self.interval = number("interval", interval, "None or " + positive + " (s)",
+                               lambda v: v > 0, none_ok=True)
+        self.amplitude_range = number_pair("amplitude_range", amplitude_range,
+                                           "(low, high) in m with 0 <= low < high",
+                                           lambda lo, hi: lo >= 0)
+        self.frequency_range = number_pair("frequency_range", frequency_range,
+                                           "(low, high) in Hz with 0 < low < high",
+                                           lambda lo, hi: lo > 0)
+        self.max_acceleration = number("max_acceleration", max_acceleration,
+                                       "None or " + positive, lambda v: v > 0, none_ok=True)
+        self.max_stroke = number("max_stroke", max_stroke, "None or " + positive,
+                                 lambda v: v > 0, none_ok=True)
+        self.initial_amplitude = number("initial_amplitude", initial_amplitude,
+                                        "None or a finite number >= 0 (m)", lambda v: v >= 0,
+                                        none_ok=True)
+        self.env = None
+        self.restart()
 
-    @classmethod
-    def for_env(cls, env, kc: float, tau_i: float, frequency: float, **kw) -> "PIController":
-        """A controller with the env's ranges, interval and drive limits."""
-        cfg = env.unwrapped.cfg
-        return cls(kc, tau_i, frequency, cfg.control_interval, cfg.amplitude_range,
-                   cfg.frequency_range, max_acceleration=cfg.max_acceleration,
-                   max_stroke=cfg.max_stroke, **kw)
+    def __repr__(self) -> str:
+        return f"PIController(kc={self.kc:.3g}, tau_i={self.tau_i:.3g}, frequency={self.frequency:g})"
 
-    def reset(self) -> None:
-        lo, hi = self.amplitude_range
+    def restart(self) -> None:
+        """Back to the initial amplitude, with no error history."""
+        lo, _hi = self.amplitude_range
         self.amplitude = self.initial_amplitude if self.initial_amplitude is not None else lo
         self._last_error = None
+        self._measured = False
         self.saturated = False
+
+    def reset(self, obs, info, env) -> None:
+        """Controller protocol: bind to ``env`` (interval, ranges, limits) and restart."""
+        cfg = env_config(env)
+        announced_setpoint(obs, env)                   # a setpoint task, or raise now
+        self.interval = cfg.control_interval
+        self.amplitude_range, self.frequency_range = cfg.amplitude_range, cfg.frequency_range
+        self.max_acceleration, self.max_stroke = cfg.max_acceleration, cfg.max_stroke
+        self.env = env
+        self.restart()
+
+    def act(self, obs, info) -> np.ndarray:
+        """Controller protocol: update on the last interval's V_m (not on the first step)."""
+        if self.env is None:
+            raise RuntimeError("PIController.act() called before reset(obs, info, env)")
+        if self._measured:
+            self.update(announced_setpoint(obs, self.env), info["conveying_velocity"])
+        self._measured = True
+        return self.action()
 
     def _limit(self, a: float) -> float:
         lo, hi = self.amplitude_range
@@ -124,6 +162,9 @@ class PIController:
 
     def update(self, setpoint: float, measured: float) -> float:
         """One control interval: returns the amplitude (m) for the next interval."""
+        if self.interval is None:
+            raise RuntimeError("PIController.update() needs the control interval: give "
+                               "interval= or reset(obs, info, env) on an env first")
         error = setpoint - measured
         previous = error if self._last_error is None else self._last_error
         step = self.kc * (error - previous) + self.kc * self.interval / self.tau_i * error
@@ -138,44 +179,23 @@ class PIController:
         return act
 
 
-def run_episode(env, controller, seed: int = 0, options=None):
-    """One episode with the controller; returns (times s, V_m m/s, setpoints m/s, amplitudes m)."""
-    obs, info = env.reset(seed=seed, options=options)
-    controller.reset()
-    times, vm, sp, amp = [], [], [], []
-    scale = env.unwrapped.scales.velocity
-    setpoint = float(info.get("setpoint", obs[1] * scale))
-    done = False
-    while not done:
-        obs, _r, term, trunc, info = env.step(controller.action())
-        times.append(info["time"])
-        vm.append(info["conveying_velocity"])
-        sp.append(setpoint)
-        amp.append(info["amplitude"])
-        setpoint = float(obs[1]) * scale          # the setpoint of the next interval
-        controller.update(setpoint, info["conveying_velocity"])
-        done = term or trunc
-    return np.array(times), np.array(vm), np.array(sp), np.array(amp)
-
-
 def step_test(env, a0: float, a1: float, frequency: float, k_step: int, n_intervals: int,
               seed: int = 0) -> np.ndarray:
     """Open-loop amplitude step a0 -> a1 (m) at interval ``k_step``; returns V_m per interval."""
-    cfg = env.unwrapped.cfg
-    env.reset(seed=seed)
-    vm = []
-    for k in range(n_intervals):
-        act, _ = drive_to_action(a0 if k < k_step else a1, frequency, cfg.amplitude_range,
-                                 cfg.frequency_range)
-        _o, _r, _te, _tr, info = env.step(act)
-        vm.append(info["conveying_velocity"])
-    return np.array(vm)
+    cfg = env_config(env)
+    k_step = integer("k_step", k_step, "an integer >= 1", lambda v: v >= 1)
+    stairs = AmplitudeStaircase([a0, a1], frequency, hold_time=k_step * cfg.control_interval,
+                                angle_deg=cfg.angle_deg)
+    ep = run_episode(env, stairs, seed=seed, max_steps=n_intervals,
+                     record=("conveying_velocity",))
+    return ep.info["conveying_velocity"]
 
 
 def tune_on_env(env, a0: float, a1: float, frequency: float, k_step: int = 30,
                 n_intervals: int = 80, seed: int = 0):
     """The documented procedure: step test -> FOPDT -> SIMC.  Returns (model, kc, tau_i)."""
+    interval = env_config(env).control_interval
     vm = step_test(env, a0, a1, frequency, k_step, n_intervals, seed)
-    model = identify_fopdt(vm, env.unwrapped.cfg.control_interval, k_step, a0, a1)
-    kc, tau_i = simc_gains(model, env.unwrapped.cfg.control_interval)
+    model = identify_fopdt(vm, interval, k_step, a0, a1)
+    kc, tau_i = simc_gains(model, interval)
     return model, kc, tau_i

@@ -7,11 +7,11 @@ Environment: ``VibroConveyor-v0`` with its defaults (periodic bed of 40 paper
 particles, ``fast`` fidelity, 0.05 s control interval, 100 intervals = 5 s per
 episode, drive angle 30 deg).  Controllers:
 
-* **open-loop lookup** -- for each setpoint the constant drive (f = 100 Hz) that an
-  amplitude sweep on the same env says gives that V_m (V_m after the first second,
-  averaged over the sweep's seeds; the sweep table is written to
-  ``docs/agents_lookup.csv``); on a step schedule it switches to the looked-up drive
-  of the new setpoint at the step time (scheduled open loop).
+* **open-loop lookup** (:class:`agents.open_loop.SetpointLookup`) -- for each setpoint the
+  constant drive (f = 100 Hz) that an amplitude sweep on the same env says gives that V_m
+  (V_m after the first second, averaged over the sweep's seeds; the sweep table is written
+  to ``docs/agents_lookup.csv``); on a step schedule it switches to the looked-up drive
+  of the new setpoint when the env announces it (scheduled open loop).
 * **PI** -- :mod:`agents.pi_controller`, gains from its documented procedure (step
   test -> FOPDT -> SIMC) run on this env, f = 100 Hz.
 * **PPO** -- the committed model ``agents/models/ppo_setpoint`` (``agents/ppo.py``),
@@ -28,17 +28,18 @@ of the episode if it never does); effort = mean (a f / (a_max f_max))^2.  Throug
 task (``VibroConveyorThroughput-v0``): discharged kg/s and return of the best constant
 drive of an amplitude x frequency sweep (by the task's reward, pile seed 100) and of the PPO model for that task if one is committed.  Reported:
 mean +- std over the seeds.
+
+Every controller is a :class:`vibrogym.control.Controller` and every episode (sweeps,
+step test, scenarios) runs in :func:`vibrogym.control.run_episode`.
 """
 from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import sys
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -51,8 +52,9 @@ if str(ROOT) not in sys.path:
 import gymnasium as gym  # noqa: E402
 
 import vibrogym  # noqa: E402,F401
-from agents.open_loop import drive_to_action  # noqa: E402
+from agents.open_loop import ConstantDrive, SetpointLookup, env_config  # noqa: E402
 from agents.pi_controller import PIController, tune_on_env  # noqa: E402
+from vibrogym.control import json_text, run_episode  # noqa: E402
 from vibrogym.studies.docs_blocks import replace_block  # noqa: E402
 
 FREQUENCY = 100.0                       # Hz, open-loop and PI
@@ -64,123 +66,23 @@ MODEL = ROOT / "agents" / "models" / "ppo_setpoint"
 MODEL_THROUGHPUT = ROOT / "agents" / "models" / "ppo_throughput"
 
 
-# ------------------------------------------------------------- controllers
-class Controller:
-    """Interface: ``reset(env, options)`` at episode start, ``act(obs, info, t)`` -> action."""
-    name = "controller"
-
-    def reset(self, env, options):
-        self.env = env
-
-    def act(self, obs, info, t):
-        raise NotImplementedError
-
-
-class LookupOpenLoop(Controller):
-    """Constant drive per setpoint from an amplitude sweep, switched at the step time."""
-    name = "open-loop lookup"
-
-    def __init__(self, amplitudes, velocities):
-        a = np.asarray(amplitudes, float)
-        v = np.maximum.accumulate(np.asarray(velocities, float))   # monotone for inversion
-        self.a, self.v = a, v
-
-    def amplitude_for(self, setpoint: float) -> float:
-        """Smallest swept amplitude whose V_m reaches the setpoint (linear between sweep
-        points); a setpoint outside the swept V_m range takes the nearest end, with a
-        warning."""
-        if not self.v[0] <= setpoint <= self.v[-1]:
-            warnings.warn(f"setpoint {setpoint * 1e3:.1f} mm/s is outside the swept V_m range "
-                          f"{self.v[0] * 1e3:.1f}..{self.v[-1] * 1e3:.1f} mm/s: holding the "
-                          "nearest end of the sweep", stacklevel=2)
-        k = int(np.searchsorted(self.v, setpoint))          # first point with v >= setpoint
-        if k <= 0:
-            return float(self.a[0])
-        if k >= len(self.v):
-            return float(self.a[-1])
-        v0, v1 = self.v[k - 1], self.v[k]
-        w = 0.0 if v1 == v0 else (setpoint - v0) / (v1 - v0)
-        return float(self.a[k - 1] + w * (self.a[k] - self.a[k - 1]))
-
-    def reset(self, env, options):
-        self.env = env
-        self.schedule = options or {}
-
-    def setpoint_at(self, t):
-        s = self.schedule
-        if s.get("schedule") == "step" and t >= s["setpoint_step_time"] - 1e-9:
-            return s["setpoint_step"]
-        return s["setpoint"]
-
-    def act(self, obs, info, t):
-        cfg = self.env.unwrapped.cfg
-        act, _ = drive_to_action(self.amplitude_for(self.setpoint_at(t)), FREQUENCY,
-                                 cfg.amplitude_range, cfg.frequency_range)
-        return act
-
-
-class PI(Controller):
-    name = "PI"
-
-    def __init__(self, env, kc, tau_i):
-        self.pi = PIController.for_env(env, kc, tau_i, FREQUENCY)
-
-    def reset(self, env, options):
-        self.env = env
-        self.pi.reset()
-        self.setpoint = options["setpoint"]
-
-    def act(self, obs, info, t):
-        if info is not None:
-            self.pi.update(self.setpoint, info["conveying_velocity"])
-        self.setpoint = float(obs[1]) * self.env.unwrapped.scales.velocity
-        return self.pi.action()
-
-
-class PPOPolicy(Controller):
-    name = "PPO"
-
-    def __init__(self, model_dir: Path, env_id: str):
-        from stable_baselines3 import PPO
-        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-        import torch
-        torch.set_num_threads(1)
-        self.model = PPO.load(model_dir / "model.zip", device="cpu")
-        self.norm = None
-        if (model_dir / "vecnormalize.pkl").exists():
-            dummy = DummyVecEnv([lambda: gym.make(env_id, n_particles=4)])
-            self.norm = VecNormalize.load(str(model_dir / "vecnormalize.pkl"), dummy)
-            self.norm.training = False
-
-    def act(self, obs, info, t):
-        o = self.norm.normalize_obs(obs[None]) if self.norm is not None else obs[None]
-        action, _ = self.model.predict(o, deterministic=True)
-        return action[0]
-
-
 # --------------------------------------------------------------- episodes
-def run_episode(env, ctrl: Controller, seed: int, options: dict) -> dict:
-    obs, info = env.reset(seed=seed, options=options)
-    ctrl.reset(env, options)
-    interval = env.unwrapped.cfg.control_interval
-    rows = {k: [] for k in ("t", "v", "sp", "a", "f", "effort", "thr", "r")}
-    info, done, k = None, False, 0
-    while not done:
-        t = k * interval
-        sp = float(obs[1]) * env.unwrapped.scales.velocity
-        action = ctrl.act(obs, info, t)
-        obs, r, term, trunc, info = env.step(action)
-        rows["t"].append(t + interval)
-        rows["v"].append(info["conveying_velocity"])
-        rows["sp"].append(info.get("setpoint", sp))
-        rows["a"].append(info["amplitude"])
-        rows["f"].append(info["frequency"])
-        rows["effort"].append(info["effort"])
-        rows["thr"].append(info["throughput"])
-        rows["r"].append(r)
-        done = term or trunc
-        k += 1
-    return {k: np.asarray(v) for k, v in rows.items()}
+TRACE_KEYS = ("conveying_velocity", "amplitude", "frequency", "effort", "throughput")
+
+
+def episode(env, ctrl, seed: int, options: dict) -> dict:
+    """One episode of ``ctrl`` (:func:`run_episode`) as the arrays the metrics use:
+    t (end of each interval, s), v (V_m), sp (setpoint; setpoint task only), a, f, effort,
+    thr (discharged kg/s), r (reward)."""
+    setpoint_task = "setpoint" in env.unwrapped.obs_names
+    ep = run_episode(env, ctrl, seed=seed, options=options,
+                     record=TRACE_KEYS + (("setpoint",) if setpoint_task else ()))
+    out = {"t": env_config(env).control_interval * np.arange(1, ep.steps + 1), "r": ep.rewards}
+    for key, name in (("conveying_velocity", "v"), ("setpoint", "sp"), ("amplitude", "a"),
+                      ("frequency", "f"), ("effort", "effort"), ("throughput", "thr")):
+        if key in ep.info:
+            out[name] = ep.info[key]
+    return out
 
 
 def tracking_error(ep) -> float:
@@ -205,24 +107,17 @@ def lookup_sweep(env, amplitudes, seeds, frequencies=(FREQUENCY,)) -> list[dict]
     """Constant drives on ``env``: one episode per (amplitude, frequency, seed); V_m,
     throughput and return per interval averaged after the first second."""
     rows = []
-    cfg = env.unwrapped.cfg
+    cfg = env_config(env)
     for f in frequencies:
         for a in amplitudes:
-            act, _ = drive_to_action(a, f, cfg.amplitude_range, cfg.frequency_range)
+            drive = ConstantDrive(a, f, angle_deg=cfg.angle_deg)
             for s in seeds:
-                env.reset(seed=s)
-                vs, thr, rew, done = [], [], [], False
-                while not done:
-                    _o, r, term, trunc, info = env.step(act)
-                    vs.append(info["conveying_velocity"])
-                    thr.append(info["throughput"])
-                    rew.append(r)
-                    done = term or trunc
+                ep = episode(env, drive, s, None)
                 # after the first second (the second half of a shorter episode)
-                k0 = min(int(round(WARMUP / cfg.control_interval)), len(vs) // 2)
-                rows.append(dict(amplitude=a, frequency=f, seed=s, v_m=float(np.mean(vs[k0:])),
-                                 throughput=float(np.mean(thr[k0:])),
-                                 reward=float(np.mean(rew[k0:]))))
+                k0 = min(int(round(WARMUP / cfg.control_interval)), len(ep["v"]) // 2)
+                rows.append(dict(amplitude=a, frequency=f, seed=s, v_m=float(np.mean(ep["v"][k0:])),
+                                 throughput=float(np.mean(ep["thr"][k0:])),
+                                 reward=float(np.mean(ep["r"][k0:]))))
     return rows
 
 
@@ -266,14 +161,14 @@ def main(argv=None) -> int:
         w.writeheader()
         w.writerows(sweep)
     a_tab, v_tab = _avg(sweep, "v_m")
-    lookup = LookupOpenLoop(a_tab, v_tab)
+    lookup = SetpointLookup(a_tab, v_tab, FREQUENCY)
     print(f"lookup sweep: {len(sweep)} episodes, {time.perf_counter() - t0:.0f} s", flush=True)
 
     # 2. PI tuned by its procedure on this env
     model, kc, tau_i = tune_on_env(env, 6e-5, 1.2e-4, FREQUENCY,
                                    k_step=10 if args.quick else 30,
                                    n_intervals=25 if args.quick else 80)
-    controllers = [lookup, PI(env, kc, tau_i)]
+    controllers = [("open-loop lookup", lookup), ("PI", PIController(kc, tau_i, FREQUENCY))]
     model_dir = Path(args.model)
     try:
         import stable_baselines3  # noqa: F401
@@ -282,7 +177,7 @@ def main(argv=None) -> int:
         have_sb3 = False
         print("stable-baselines3 not installed (pip install -e '.[rl]'): PPO left out", flush=True)
     if have_sb3 and (model_dir / "model.zip").exists():
-        controllers.append(PPOPolicy(model_dir, "vibrogym:VibroConveyor-v0"))
+        controllers.append(("PPO", trained_policy(model_dir, "VibroConveyor-v0")))
     elif have_sb3:
         print(f"no PPO model at {model_dir}: PPO left out", flush=True)
 
@@ -300,17 +195,17 @@ def main(argv=None) -> int:
                       dict(schedule="constant", setpoint=0.06, trough_angle_deg=3.0)))
     results, traces = [], {}
     for sc_name, opts in scenarios:
-        for ctrl in controllers:
-            eps = [run_episode(env, ctrl, s, opts) for s in seeds]
-            res = dict(scenario=sc_name, controller=ctrl.name,
+        for name, ctrl in controllers:
+            eps = [episode(env, ctrl, s, opts) for s in seeds]
+            res = dict(scenario=sc_name, controller=name,
                        tracking_error=[tracking_error(e) for e in eps],
                        effort=[float(np.mean(e["effort"])) for e in eps],
                        ret=[float(np.sum(e["r"])) for e in eps])
             if opts["schedule"] == "step":
                 res["settling_time"] = [settling_time(e, step_time, STEP[1]) for e in eps]
-                traces[ctrl.name] = eps[0]
+                traces[name] = eps[0]
             results.append(res)
-            print(f"{sc_name:32s} {ctrl.name:18s} error {ms(res['tracking_error'], 100)} %",
+            print(f"{sc_name:32s} {name:18s} error {ms(res['tracking_error'], 100)} %",
                   flush=True)
 
     # 4. throughput task
@@ -327,20 +222,13 @@ def main(argv=None) -> int:
         w.writeheader()
         w.writerows(tsweep)
 
-    class BestConstant(Controller):
-        name = f"open-loop best constant (a = {best_a * 1e3:.2f} mm, {best_f:g} Hz)"
-
-        def act(self, obs, info, t):
-            cfg = self.env.unwrapped.cfg
-            return drive_to_action(best_a, best_f, cfg.amplitude_range, cfg.frequency_range)[0]
-
-    tctrls = [BestConstant()]
+    tctrls = [(f"open-loop best constant (a = {best_a * 1e3:.2f} mm, {best_f:g} Hz)",
+               ConstantDrive(best_a, best_f, angle_deg=env_config(tenv).angle_deg))]
     if have_sb3 and (MODEL_THROUGHPUT / "model.zip").exists() and not args.quick:
-        p = PPOPolicy(MODEL_THROUGHPUT, "vibrogym:VibroConveyorThroughput-v0")
-        tctrls.append(p)
-    for ctrl in tctrls:
-        eps = [run_episode(tenv, ctrl, s, {}) for s in seeds]
-        thr_rows.append(dict(controller=ctrl.name,
+        tctrls.append(("PPO", trained_policy(MODEL_THROUGHPUT, "VibroConveyorThroughput-v0")))
+    for name, ctrl in tctrls:
+        eps = [episode(tenv, ctrl, s, None) for s in seeds]
+        thr_rows.append(dict(controller=name,
                              throughput=[float(np.mean(e["thr"][e["t"] > min(WARMUP, e["t"][-2])]))
                                          for e in eps],
                              effort=[float(np.mean(e["effort"])) for e in eps],
@@ -368,7 +256,7 @@ def main(argv=None) -> int:
           f"Wall time of the benchmark: {time.perf_counter() - t0:.0f} s."]
     text = "\n".join(L)
     replace_block(out / "agents.md", "benchmark", text)
-    (out / "agents_benchmark.json").write_text(json.dumps(
+    (out / "agents_benchmark.json").write_text(json_text(
         dict(results=results, throughput=thr_rows, pi=dict(gain=model.gain, tau=model.time_constant,
                                                             theta=model.dead_time, kc=kc,
                                                             tau_i=tau_i)), indent=1))
@@ -377,6 +265,24 @@ def main(argv=None) -> int:
         plot_learning_curve(model_dir / "monitor.csv", out / "agents_ppo_learning.png")
     print(text)
     return 0
+
+
+def trained_policy(model_dir: Path, env_id: str):
+    """The committed PPO model as a Controller; its training record must name ``env_id``.
+    A missing or unreadable model, or one trained on another env, ends the program with one
+    line on stderr and exit status 2."""
+    from agents.ppo import ModelError, load_model
+    try:
+        policy, record = load_model(model_dir)
+    except ModelError as exc:
+        policy, record = None, {"error": str(exc)}
+    if policy is None or record is None or record["env_id"].split(":")[-1] != env_id:
+        why = record["error"] if policy is None else (
+            f"the model {model_dir} was trained on "
+            f"{None if record is None else record['env_id']!r}, not {env_id!r}")
+        print(f"agents_benchmark.py: error: {why}", file=sys.stderr)
+        raise SystemExit(2)
+    return policy
 
 
 def plot_traces(traces, step_time, path):

@@ -1,4 +1,5 @@
-"""Open-loop policies (agents/open_loop.py): schedules, on a Simulation and on VibroConveyor-v0.
+"""Open-loop policies (agents/open_loop.py): schedules, on a Simulation and on VibroConveyor-v0
+(as Controllers in vibrogym.control.run_episode), and the setpoint lookup.
 
 One policy object drives both: on a Simulation the drive in force at the end
 of each interval (``sim.drive``) must be the scheduled one; on the env the
@@ -14,7 +15,8 @@ import pytest
 
 import vibrogym as vg
 from agents.open_loop import (AmplitudeStaircase, Chirp, ConstantDrive, FrequencyStaircase,
-                              OpenLoopRangeWarning, drive_to_action)
+                              OpenLoopRangeWarning, SetpointLookup, drive_to_action)
+from vibrogym.control import run_episode
 from vibrogym.env import task as core
 
 SOFT = dict(n_particles=8, stiffness_pp=5.8e4, stiffness_pw=1.15e5)
@@ -107,19 +109,32 @@ def test_frequency_staircase_and_chirp_on_a_simulation():
 
 
 # -------------------------------------------------------------------- env
+RECORD = ("amplitude", "frequency", "conveying_velocity")
+
+
+def scheduled(pol, ep, interval):
+    """(n, 2) scheduled (a, f) of each step of the episode."""
+    return np.array([pol.drive_at(k * interval)[:2] for k in range(ep.steps)])
+
+
+def applied(ep):
+    return np.column_stack([ep.info["amplitude"], ep.info["frequency"]])
+
+
 def test_the_same_policy_object_drives_the_env():
     pol = AmplitudeStaircase([5e-5, 1e-4, 2e-4], frequency=100.0, hold_time=0.02)
     env = gym.make("vibrogym:VibroConveyor-v0", **ENV)
-    rec = pol.run_env(env, seed=0)
-    assert len(rec) == 6
-    np.testing.assert_array_equal(rec.drives[:, 0], [5e-5, 5e-5, 1e-4, 1e-4, 2e-4, 2e-4])
-    np.testing.assert_allclose(rec.applied[:, :2], rec.drives[:, :2], rtol=1e-9, atol=0)
-    # by hand: act(obs, env), and policy(obs, t) after bind, give the same action
-    obs, _ = env.reset(seed=1)
-    pol.bind(env)
+    ep = run_episode(env, pol, seed=0, max_steps=pol.intervals(0.01), record=RECORD)
+    assert ep.steps == 6 and not ep.truncated
+    np.testing.assert_array_equal(scheduled(pol, ep, 0.01)[:, 0],
+                                  [5e-5, 5e-5, 1e-4, 1e-4, 2e-4, 2e-4])
+    np.testing.assert_allclose(applied(ep), scheduled(pol, ep, 0.01), rtol=1e-9, atol=0)
+    # by hand: the Controller protocol gives action_at(k * interval) at step k
+    obs, info = env.reset(seed=1)
+    pol.reset(obs, info, env)
     for k in range(3):
-        u = pol.act(obs, env)
-        np.testing.assert_array_equal(u, pol(obs, k * 0.01))
+        u = pol.act(obs, info)
+        np.testing.assert_array_equal(u, pol.action_at(k * 0.01))
         obs, _r, _te, _tr, info = env.step(u)
         a, f, _b = pol.drive_at(k * 0.01)
         assert not info["action_clipped"] and not pol.out_of_range
@@ -127,38 +142,49 @@ def test_the_same_policy_object_drives_the_env():
         assert info["frequency"] == pytest.approx(f, rel=1e-9)
         # the Simulation underneath runs the same drive the policy's run() would set
         assert env.unwrapped.sim.drive[0] == pytest.approx(a, rel=1e-9)
+    # a reset restarts the schedule's clock
+    pol.reset(*env.reset(seed=1), env)
+    assert pol.time == 0.0
     chirp = Chirp(45.0, 115.0, duration=0.05, amplitude=2.5e-4)
-    rec = chirp.run_env(env, seed=0)
-    np.testing.assert_allclose(rec.applied[:, :2], rec.drives[:, :2], rtol=1e-9, atol=0)
-    assert np.all(np.diff(rec.applied[:, 1]) > 0)
+    ep = run_episode(env, chirp, seed=0, max_steps=chirp.intervals(0.01), record=RECORD)
+    np.testing.assert_allclose(applied(ep), scheduled(chirp, ep, 0.01), rtol=1e-9, atol=0)
+    assert np.all(np.diff(ep.info["frequency"]) > 0)
     env.close()
 
 
 def test_unreachable_drive_warns_and_clips_and_angle_must_match():
     env = gym.make("vibrogym:VibroConveyor-v0", **ENV)
-    obs, _ = env.reset(seed=0)
+    obs, info = env.reset(seed=0)
     pol = ConstantDrive(5e-4, 100.0)                     # above amplitude_range[1] = 3e-4
+    pol.reset(obs, info, env)
     with pytest.warns(OpenLoopRangeWarning, match="amplitude_range"):
-        u = pol.act(obs, env)
+        u = pol.act(obs, info)
     assert u[0] == 1.0 and pol.out_of_range and pol.n_out_of_range == 1
     _obs, _r, _te, _tr, info = env.step(u)
     assert info["amplitude"] == pytest.approx(3e-4, rel=1e-12)
     with pytest.raises(ValueError, match="angle_deg"):
-        ConstantDrive(1e-4, 100.0, angle_deg=45.0).act(obs, env)
+        run_episode(env, ConstantDrive(1e-4, 100.0, angle_deg=45.0), seed=0, max_steps=1)
     env45 = gym.make("vibrogym:VibroConveyor-v0", angle_deg=45.0, **ENV)
-    obs, _ = env45.reset(seed=0)
-    _obs, _r, _te, _tr, info = env45.step(ConstantDrive(1e-4, 100.0, angle_deg=45.0).act(obs, env45))
-    assert info["amplitude"] == pytest.approx(1e-4, rel=1e-9)
+    ep = run_episode(env45, ConstantDrive(1e-4, 100.0, angle_deg=45.0), seed=0, max_steps=1,
+                     record=RECORD)
+    assert ep.info["amplitude"][0] == pytest.approx(1e-4, rel=1e-9)
     assert env45.unwrapped.sim.drive[2] == pytest.approx(45.0, abs=1e-9)
 
 
-def test_policy_on_the_native_vector_env_gives_one_row_per_sub_env():
-    venv = gym.make_vec("vibrogym:VibroConveyor-v0", num_envs=2, **ENV)
-    obs, _ = venv.reset(seed=0)
-    pol = FrequencyStaircase([50.0, 70.0], amplitude=1e-4, hold_time=0.01)
-    for k in range(2):
-        u = pol.act(obs, venv)
-        assert u.shape == (2, 2)
-        obs, _r, _te, _tr, info = venv.step(u)
-        np.testing.assert_allclose(info["frequency"], pol.drive_at(k * 0.01)[1], rtol=1e-9)
-    venv.close()
+def test_setpoint_lookup_inverts_its_table_and_follows_the_announced_setpoint():
+    lookup = SetpointLookup([1e-4, 2e-4, 3e-4], [0.02, 0.05, 0.04], frequency=100.0)
+    np.testing.assert_allclose(lookup.velocities, [0.02, 0.05, 0.05])   # made monotone
+    assert lookup.amplitude_for(0.035) == pytest.approx(1.5e-4, rel=1e-12)
+    with pytest.warns(OpenLoopRangeWarning, match="outside the swept"):
+        assert lookup.amplitude_for(0.2) == 3e-4          # the end of the sweep
+    with pytest.raises(ValueError, match="amplitudes"):
+        SetpointLookup([2e-4, 1e-4], [0.01, 0.02])
+    env = gym.make("vibrogym:VibroConveyor-v0", setpoint_schedule="step", setpoint=0.03,
+                   setpoint_step=0.045, setpoint_step_time=0.02, **ENV)
+    ep = run_episode(env, lookup, seed=0, max_steps=4, record=("amplitude", "setpoint"))
+    np.testing.assert_allclose(ep.info["setpoint"], [0.03, 0.03, 0.045, 0.045])
+    np.testing.assert_allclose(ep.info["amplitude"], [lookup.amplitude_for(s)
+                                                      for s in ep.info["setpoint"]], rtol=1e-6)
+    tenv = gym.make("vibrogym:VibroConveyorThroughput-v0", n_particles=8)
+    with pytest.raises(ValueError, match="setpoint"):
+        lookup.reset(np.zeros(11), {}, tenv)             # no setpoint to look up

@@ -7,8 +7,8 @@ import pytest
 
 import vibrogym  # noqa: F401  (registers the envs)
 from agents.open_loop import ConstantDrive
-from agents.pi_controller import (FOPDT, PIController, identify_fopdt, run_episode, simc_gains,
-                                  tune_on_env)
+from agents.pi_controller import FOPDT, PIController, identify_fopdt, simc_gains, tune_on_env
+from vibrogym.control import run_episode
 
 
 def test_simc_gains_follow_skogestad_rules():
@@ -45,18 +45,41 @@ def test_anti_windup_and_drive_limits():
     assert a < a_cap
 
 
+def test_pi_binds_to_the_env_and_updates_on_the_measured_velocity():
+    """reset(obs, info, env) takes the env's interval, ranges and limits; the first act only
+    applies the initial amplitude, each later one is update(announced setpoint, last V_m)."""
+    env = gym.make("vibrogym:VibroConveyor-v0", n_particles=8, stiffness_scale=100.0,
+                   control_interval=0.01, amplitude_range=(1e-5, 2e-4), max_stroke=3e-4)
+    pi = PIController(kc=1e-3, tau_i=0.05, frequency=100.0, initial_amplitude=6e-5)
+    twin = PIController(kc=1e-3, tau_i=0.05, frequency=100.0, interval=0.01,
+                        amplitude_range=(1e-5, 2e-4), initial_amplitude=6e-5, max_stroke=3e-4)
+    ep = run_episode(env, pi, seed=0, max_steps=4,
+                     record=("amplitude", "conveying_velocity", "setpoint"))
+    assert pi.interval == 0.01 and pi.amplitude_range == (1e-5, 2e-4) and pi.max_stroke == 3e-4
+    want = [twin.amplitude]
+    for v, sp in zip(ep.info["conveying_velocity"][:-1], ep.info["setpoint"][1:]):
+        want.append(twin.update(sp, v))
+    np.testing.assert_allclose(ep.info["amplitude"], want, rtol=1e-6)
+    tenv = gym.make("vibrogym:VibroConveyorThroughput-v0", n_particles=8)
+    with pytest.raises(ValueError, match="setpoint"):
+        pi.reset(np.zeros(11), {}, tenv)
+
+
 def test_pi_tracks_a_setpoint_step_better_than_the_fixed_drive():
     kw = dict(n_particles=12, fidelity="fast", setpoint_schedule="step")
     env = gym.make("vibrogym:VibroConveyor-v0", **kw)
     model, kc, tau_i = tune_on_env(env, 6e-5, 1.2e-4, 100.0)
     assert model.gain > 0
-    pi = PIController.for_env(env, kc, tau_i, 100.0, initial_amplitude=6e-5)
-    t, vm, sp, amp = run_episode(env, pi, seed=1)
+    pi = PIController(kc, tau_i, 100.0, initial_amplitude=6e-5)
+    keys = ("time", "conveying_velocity", "setpoint", "amplitude")
+    ep = run_episode(env, pi, seed=1, record=keys)
+    t, vm, sp, amp = (ep.info[k] for k in keys)
     late = t > 1.0
     pi_error = np.mean(np.abs(vm[late] - sp[late]) / sp[late])
     # the fixed drive that holds the first setpoint (PI's mean amplitude before the step)
     fixed_amp = float(np.mean(amp[(t > 1.0) & (t < 2.5)]))
-    rec = ConstantDrive(fixed_amp, 100.0).run_env(env, seed=1)
-    fixed_error = np.mean(np.abs(rec.conveying_velocity[late] - sp[late]) / sp[late])
+    fixed = run_episode(env, ConstantDrive(fixed_amp, 100.0), seed=1,
+                        record=("conveying_velocity",)).info["conveying_velocity"]
+    fixed_error = np.mean(np.abs(fixed[late] - sp[late]) / sp[late])
     assert pi_error < 0.15
     assert pi_error < 0.5 * fixed_error
