@@ -115,17 +115,17 @@ def drive_to_action(amplitude: float, frequency: float, amplitude_range=DEFAULT_
 
 @dataclass
 class OpenLoopRecord:
-    """What an open-loop run did, one entry per control interval (SI units).
+    """What an open-loop run on a Simulation did, one entry per control interval (SI units;
+    an env episode gives a :class:`vibrogym.control.Episode` instead).
 
     ``times``: schedule time at the interval's start (k * interval, s);
     ``sim_times``: simulation time at the interval's start (s);
     ``drives``: (n, 3) scheduled (amplitude m, frequency Hz, angle deg);
-    ``applied``: (n, 3) the drive in force at the interval's end (``sim.drive``;
-    for an env: info amplitude/frequency and the env's angle);
+    ``applied``: (n, 3) the drive in force at the interval's end (``sim.drive``);
     ``conveying_velocity``: V_m of the interval (m/s), the mean x displacement per
     second of the particles in the trough at both ends, relative to the vessel
     (the env's ``info["conveying_velocity"]``); ``n_discharged``: particles
-    discharged in the interval; env runs also fill ``actions`` (n, 2) and ``rewards``.
+    discharged in the interval.
     """
     times: np.ndarray
     sim_times: np.ndarray
@@ -133,8 +133,6 @@ class OpenLoopRecord:
     applied: np.ndarray
     conveying_velocity: np.ndarray
     n_discharged: np.ndarray
-    actions: np.ndarray | None = None
-    rewards: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
 
     def __len__(self) -> int:

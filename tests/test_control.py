@@ -74,6 +74,8 @@ def test_max_steps_all_keys_and_loud_failures():
         run_episode(env, lambda obs: np.array([0.0]), max_steps=2, record=("missing",))
     with pytest.raises(ValueError, match="shape"):
         run_episode(env, lambda obs: np.zeros(3), max_steps=1)
+    with pytest.raises(ValueError, match="record"):
+        run_episode(env, lambda obs: np.zeros(1), max_steps=1, record="twice")   # not a list
     with pytest.raises(ValueError, match="max_steps"):
         run_episode(env, lambda obs: np.zeros(1), max_steps=0)
     venv = gym.vector.SyncVectorEnv([Toy, Toy])

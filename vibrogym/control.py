@@ -175,6 +175,8 @@ def run_episode(env, controller, seed: int | None = None, options: dict | None =
     ctrl = as_controller(controller)
     max_steps = integer("max_steps", max_steps, "None or an integer >= 1", lambda v: v >= 1,
                         none_ok=True)
+    if isinstance(record, str) and record != "all":
+        invalid("record", record, '"all" or a sequence of info keys')
     keys = None if record == "all" else tuple(record)
     obs, info = env.reset(seed=seed, options=options)
     reset_info = info
