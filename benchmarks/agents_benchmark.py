@@ -121,6 +121,13 @@ def lookup_sweep(env, amplitudes, seeds, frequencies=(FREQUENCY,)) -> list[dict]
     return rows
 
 
+def write_csv(path, rows) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
 def _avg(rows, key):
     out = {}
     for r in rows:
@@ -156,10 +163,7 @@ def main(argv=None) -> int:
     # 1. lookup sweep (open-loop baseline)
     # pile seeds of the lookup sweep differ from the evaluation seeds (no peeking)
     sweep = lookup_sweep(env, amps, [100, 101] if not args.quick else [100])
-    with open(out / "agents_lookup.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(sweep[0]))
-        w.writeheader()
-        w.writerows(sweep)
+    write_csv(out / "agents_lookup.csv", sweep)
     a_tab, v_tab = _avg(sweep, "v_m")
     lookup = SetpointLookup(a_tab, v_tab, FREQUENCY)
     print(f"lookup sweep: {len(sweep)} episodes, {time.perf_counter() - t0:.0f} s", flush=True)
@@ -217,10 +221,7 @@ def main(argv=None) -> int:
                           frequencies=(60.0, 90.0, 120.0) if not args.quick else (120.0,))
     best = max(tsweep, key=lambda r: r["reward"])
     best_a, best_f = best["amplitude"], best["frequency"]
-    with open(out / "agents_throughput_sweep.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(tsweep[0]))
-        w.writeheader()
-        w.writerows(tsweep)
+    write_csv(out / "agents_throughput_sweep.csv", tsweep)
 
     tctrls = [(f"open-loop best constant (a = {best_a * 1e3:.2f} mm, {best_f:g} Hz)",
                ConstantDrive(best_a, best_f, angle_deg=env_config(tenv).angle_deg))]
