@@ -116,7 +116,9 @@ def test_sweep_writes_one_row_per_point(swept):
         assert r["status"] == "ok" and r["scene"] == "periodic"
         assert json.loads(r["overrides"]) == OVR and r["n_particles"] == 8
         assert r["frequency"] == 100.0 and r["period"] == 0.01 and r["angle_deg"] == 30.0
-        assert r["flat_ratio"] == 1.0 and r["settle"] == 0.02 and r["duration"] == 0.05
+        assert r["flat_ratio"] == 1.0 and r["settle"] == 0.02 and r["duration_requested"] == 0.05
+        assert r["duration"] == pytest.approx(0.05, rel=1e-9) and r["windows"] == 10
+        assert r["scene_hash"] == pts[0].scene_hash and r["settled"] is True
         assert math.isfinite(r["conveying_velocity"]) and r["conveying_velocity_stderr"] >= 0
         assert r["n_measured"] == 8 and r["n_discharged"] == 0 and r["pile_n_active"] == 8
         assert r["throw_number"] == pytest.approx(throw_number(r["amplitude"], 100.0, 30.0),
@@ -156,7 +158,8 @@ def test_interrupted_file_resumes_in_process(swept, tmp_path):
     lines = text.splitlines(keepends=True)
     cut = tmp_path / "cut.csv"
     cut.write_text("".join(lines[:3]) + lines[3][:25])        # header, 2 rows, half a row
-    summary = S.run_sweep(pts, cut, workers=0, progress=False)
+    with pytest.warns(UserWarning, match="partial last line"):
+        summary = S.run_sweep(pts, cut, workers=0, progress=False)
     assert (summary.run, summary.skipped, summary.engine) == (2, 2, "in-process")
     full = S.read_results(cut)
     ref = S.read_results(out)
@@ -181,7 +184,8 @@ def test_unstable_point_is_recorded_skipped_on_rerun_and_retried_on_request(tmp_
     assert math.isnan(bad[0]["conveying_velocity"])
     assert S.run_sweep(pts, out, workers=0, progress=False).run == 0
     again = S.run_sweep(pts, out, workers=0, progress=False, retry_failed=True)
-    assert (again.run, again.unstable, len(S.read_results(out))) == (1, 1, 3)
+    assert (again.run, again.unstable, len(S.read_results(out))) == (1, 1, 2)   # last row wins
+    assert len(out.read_text().splitlines()) == 1 + 3
 
 
 # -------------------------------------------------------------------- CLI

@@ -6,10 +6,19 @@ one-point job and the CSV it appends to; the jobs run on the Dask engine of
 :mod:`vibrogym.studies.engine`.
 
 One point is ``Simulation(scene.replace(flat_ratio=p), seed)`` -> ``set_drive(a, f,
-beta)`` -> ``advance(settle)`` -> ``measure(duration)`` (:func:`run_point`), giving
-one CSV row (:data:`COLUMNS`).  Rows are appended and flushed as points finish;
-a rerun skips the points already in the file, keyed by the grid coordinates,
-the scene, the overrides and the settle / measure durations (:meth:`SweepPoint.key`).
+beta)`` -> ``advance(settle)`` -> ``measure(duration, n_windows)`` (:func:`run_point`),
+giving one CSV row (:data:`COLUMNS`).  Rows are appended and flushed as points finish;
+a rerun skips the points already in the file.  A row is keyed by the content of what
+produced it (:meth:`SweepPoint.key`): the hash of the resolved scene
+(:func:`scene_hash`), the drive, the seed and the measurement parameters (settle,
+requested duration, windows), so an edited scene file or another ``--windows``
+never reuses old rows.
+
+The CSV (:mod:`vibrogym.studies.sweep` file layer, below): one writer at a time,
+enforced by a lock file next to it (``<out>.lock``, :class:`SweepFileLock`); an
+existing file that is not a sweep CSV is refused untouched; only the last partial
+line of a real sweep CSV is ever repaired; duplicate or unparsable rows are read
+with a warning naming the line.
 
 Engine (:mod:`vibrogym.studies.engine`): by default a Dask ``LocalCluster`` of
 ``workers`` single-threaded processes (the numba cache on disk means each worker
@@ -21,13 +30,17 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import hashlib
+import io
 import itertools
 import json
 import math
 import os
+import shutil
 import socket
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,20 +48,33 @@ import numpy as np
 
 from ..errors import SimulationUnstable
 from ..scene import Scene
+from ..validation import integer, invalid, number
 from .engine import dask_client, default_workers, limit_numba_threads, map_unordered
+from .filelock import SweepFileLock, SweepFileLocked
 
-__all__ = ["SweepPoint", "SweepSummary", "COLUMNS", "KEY_COLUMNS", "parse_values",
-           "parse_seeds", "make_grid", "pending", "run_point", "run_sweep", "read_results", "row_key"]
+__all__ = ["SweepPoint", "SweepSummary", "SweepFileLock", "SweepFileLocked", "COLUMNS",
+           "KEY_COLUMNS", "parse_values", "parse_seeds", "make_grid", "pending", "run_point",
+           "run_sweep", "read_results", "row_key", "scene_hash"]
 
-KEY_COLUMNS = ("scene", "overrides", "amplitude", "frequency", "angle_deg", "flat_ratio", "seed",
-               "settle", "duration")
-COLUMNS = KEY_COLUMNS[:4] + ("period",) + KEY_COLUMNS[4:] + (
-    "status", "conveying_velocity", "conveying_velocity_stderr", "n_measured", "n_discharged",
-    "pile_n_active", "pile_centroid_x", "pile_centroid_y", "pile_spread_x", "pile_height",
-    "pile_kinetic_energy", "pile_max_speed", "pile_in_flight_fraction", "throw_number",
-    "n_particles", "dt", "steps", "build_time_s", "wall_time_s", "worker", "error")
-_INT_COLUMNS = ("seed", "n_measured", "n_discharged", "pile_n_active", "n_particles", "steps")
-_STR_COLUMNS = ("scene", "overrides", "status", "worker", "error")
+# what a row is keyed by (content, not labels); flat_ratio is also inside the scene hash
+KEY_COLUMNS = ("scene_hash", "amplitude", "frequency", "angle_deg", "flat_ratio", "seed",
+               "settle", "duration_requested", "windows")
+COLUMNS = ("scene", "overrides", "scene_hash", "amplitude", "frequency", "period", "angle_deg",
+           "flat_ratio", "seed", "settle", "duration_requested", "windows", "duration",
+           "status", "settled", "conveying_velocity", "conveying_velocity_stderr", "n_measured",
+           "n_discharged", "pile_n_active", "pile_centroid_x", "pile_centroid_y",
+           "pile_spread_x", "pile_height", "pile_kinetic_energy", "pile_max_speed",
+           "pile_in_flight_fraction", "throw_number", "n_particles", "dt", "steps",
+           "build_time_s", "wall_time_s", "worker", "error")
+# the columns every sweep CSV has had (files written before the scene hash included):
+# a file without them is not a sweep CSV and is never touched
+SWEEP_FILE_COLUMNS = ("scene", "overrides", "amplitude", "frequency", "angle_deg", "flat_ratio",
+                      "seed", "settle", "duration")
+_INT_COLUMNS = ("seed", "windows", "n_measured", "n_discharged", "pile_n_active", "n_particles",
+                "steps")
+_BOOL_COLUMNS = ("settled",)
+_STR_COLUMNS = ("scene", "overrides", "scene_hash", "status", "worker", "error")
+_SCENE_LABELS = ("name", "description")       # labels, not content: not in the scene hash
 
 
 # ------------------------------------------------------------------ grid
@@ -56,12 +82,9 @@ def _number(text: str, name: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise ValueError(f"{name} value {text!r} is invalid: must be a number, a comma list "
-                         "or START:STOP:N (N evenly spaced, ends included; append :log for "
-                         "log spacing)") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{name} value {text!r} is invalid: must be finite")
-    return value
+        invalid(name, text, "a number, a comma list or START:STOP:N (N evenly spaced, ends "
+                "included; append :log for log spacing)")
+    return number(name, value, "finite")
 
 
 def parse_values(text, name: str = "value") -> list[float]:
@@ -70,43 +93,41 @@ def parse_values(text, name: str = "value") -> list[float]:
     comma-separated items may mix.  Duplicates are dropped.
     A list/tuple of numbers is accepted as is."""
     if isinstance(text, (list, tuple, np.ndarray)):
-        items = [float(v) for v in text]
+        items = [number(name, v, "a finite number") for v in text]
     else:
         items = []
         for part in str(text).split(","):
             part = part.strip()
             if not part:
-                raise ValueError(f"{name} = {text!r} is invalid: empty item")
+                invalid(name, text, "a comma list without empty items")
             bits = part.split(":")
             if len(bits) == 1:
                 items.append(_number(bits[0], name))
                 continue
             log = len(bits) == 4 and bits[3].strip().lower() == "log"
             if len(bits) not in (3, 4) or (len(bits) == 4 and not log):
-                raise ValueError(f"{name} range {part!r} is invalid: must be START:STOP:N "
-                                 "or START:STOP:N:log")
+                invalid(f"{name} range", part, "START:STOP:N or START:STOP:N:log")
             lo, hi = _number(bits[0], name), _number(bits[1], name)
             try:
                 n = int(bits[2])
             except ValueError:
                 n = 0
             if n < 1:
-                raise ValueError(f"{name} range {part!r} is invalid: N must be an integer >= 1")
+                invalid(f"{name} range", part, "START:STOP:N with N an integer >= 1")
             if log and (lo <= 0 or hi <= 0):
-                raise ValueError(f"{name} range {part!r} is invalid: log spacing needs "
-                                 "START, STOP > 0")
+                invalid(f"{name} range", part, "START, STOP > 0 for log spacing")
             vals = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
             # 12 significant digits: 2e-5:3e-4:8 gives 6e-05, not 5.9999999999999995e-05
             items.extend(float(f"{v:.12g}") for v in vals)
     if not items:
-        raise ValueError(f"{name} = {text!r} is invalid: no values")
+        invalid(name, text, "at least one value")
     return list(dict.fromkeys(items))
 
 
 def parse_seeds(text) -> list[int]:
     """``"0"``, ``"0,3,7"`` or ``"0:4"`` (0, 1, 2, 3, 4: ends included); non-negative."""
     if isinstance(text, (list, tuple, range, np.ndarray)):
-        seeds = [int(v) for v in text]
+        seeds = [integer("seeds", v, "non-negative integers") for v in text]
     else:
         seeds = []
         for part in str(text).split(","):
@@ -116,16 +137,24 @@ def parse_seeds(text) -> list[int]:
             except ValueError:
                 nums = None
             if nums is None or len(nums) not in (1, 2) or (len(nums) == 2 and nums[1] < nums[0]):
-                raise ValueError(f"seeds = {text!r} is invalid: must be integers, a comma list "
-                                 "or FIRST:LAST (inclusive)")
+                invalid("seeds", text, "integers, a comma list or FIRST:LAST (inclusive)")
             seeds.extend(range(nums[0], nums[-1] + 1))
     if not seeds or min(seeds) < 0:
-        raise ValueError(f"seeds = {text!r} is invalid: must be non-negative integers")
+        invalid("seeds", text, "non-negative integers")
     return list(dict.fromkeys(seeds))
 
 
 def _canon(value) -> str:
     return repr(float(value))
+
+
+def scene_hash(scene: Scene) -> str:
+    """The content hash of a resolved scene: 16 hex digits of the SHA-256 of its fields
+    (``Scene.to_dict()`` as canonical JSON, floats by ``repr``), labels (name,
+    description) left out.  Equal for equal physics and numerics, whatever the file."""
+    fields = {k: v for k, v in scene.to_dict().items() if k not in _SCENE_LABELS}
+    blob = json.dumps(fields, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(("vibrogym-scene/1\n" + blob).encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -140,34 +169,49 @@ class SweepPoint:
     flat_ratio: float
     seed: int
     settle: float                  # s of driving before measuring
-    duration: float                # s, measuring window
+    duration: float                # s, requested measuring window
     n_windows: int = 10
     scene: Scene | None = field(default=None, compare=False, repr=False)
 
+    @property
+    def scene_hash(self) -> str:
+        if self.scene is None:
+            raise ValueError("SweepPoint.scene is None: build points with make_grid()")
+        return scene_hash(self.scene)
+
     def key(self) -> tuple:
-        """Identity in the CSV: grid coordinates + scene + overrides + settle/measure times."""
-        return (self.scene_name, self.overrides, _canon(self.amplitude), _canon(self.frequency),
+        """Identity in the CSV: what produced the row (:data:`KEY_COLUMNS`): the resolved
+        scene's hash, the drive, the seed, settle, requested duration and windows."""
+        return (self.scene_hash, _canon(self.amplitude), _canon(self.frequency),
                 _canon(self.angle_deg), _canon(self.flat_ratio), str(int(self.seed)),
-                _canon(self.settle), _canon(self.duration))
+                _canon(self.settle), _canon(self.duration), str(int(self.n_windows)))
 
     def coordinates(self) -> dict:
         return {"scene": self.scene_name, "overrides": self.overrides,
-                "amplitude": self.amplitude, "frequency": self.frequency, "period": self.period,
+                "scene_hash": self.scene_hash, "amplitude": self.amplitude,
+                "frequency": self.frequency, "period": self.period,
                 "angle_deg": self.angle_deg, "flat_ratio": self.flat_ratio, "seed": self.seed,
-                "settle": self.settle, "duration": self.duration}
+                "settle": self.settle, "duration_requested": self.duration,
+                "windows": self.n_windows}
 
 
 def row_key(row: dict) -> tuple:
-    """The key of a CSV row (as read back): equal to :meth:`SweepPoint.key` of its point."""
-    return (row["scene"], row["overrides"], _canon(row["amplitude"]), _canon(row["frequency"]),
-            _canon(row["angle_deg"]), _canon(row["flat_ratio"]), str(int(row["seed"])),
-            _canon(row["settle"]), _canon(row["duration"]))
+    """The key of a CSV row (as read back, typed or not): equal to :meth:`SweepPoint.key`
+    of its point.  A row without a scene hash (a file from before the hash) gets a key
+    starting with ``"legacy"`` that no point has, so it is never reused."""
+    h = row.get("scene_hash")
+    if not h:
+        return ("legacy", row["scene"], row["overrides"], _canon(row["amplitude"]),
+                _canon(row["frequency"]), _canon(row["angle_deg"]), _canon(row["flat_ratio"]),
+                str(int(row["seed"])), _canon(row["settle"]), _canon(row["duration"]))
+    return (str(h), _canon(row["amplitude"]), _canon(row["frequency"]), _canon(row["angle_deg"]),
+            _canon(row["flat_ratio"]), str(int(row["seed"])), _canon(row["settle"]),
+            _canon(row["duration_requested"]), str(int(float(row["windows"]))))
 
 
 def _check(name, values, allowed, ok):
     for v in values:
-        if not (math.isfinite(v) and ok(v)):
-            raise ValueError(f"{name} = {v!r} is invalid: must be {allowed}")
+        number(name, v, allowed, ok)
 
 
 def make_grid(scene: str = "paper", overrides: dict | None = None, amplitudes=(1e-4,),
@@ -206,13 +250,11 @@ def make_grid(scene: str = "paper", overrides: dict | None = None, amplitudes=(1
     flats = [base.flat_ratio] if flat_ratios is None else parse_values(flat_ratios, "flat_ratio")
     scenes = {p: base.replace(flat_ratio=p) for p in flats}      # validates p
     seeds = parse_seeds(seeds)
-    _check("settle", [settle], "a finite number >= 0 (s)", lambda v: v >= 0)
-    _check("duration", [duration], "a finite number > 0 (s)", lambda v: v > 0)
-    if isinstance(n_windows, bool) or not isinstance(n_windows, int) or n_windows < 1:
-        raise ValueError(f"n_windows = {n_windows!r} is invalid: must be an integer >= 1")
+    settle = number("settle", settle, "a finite number >= 0 (s)", lambda v: v >= 0)
+    duration = number("duration", duration, "a finite number > 0 (s)", lambda v: v > 0)
+    n_windows = integer("n_windows", n_windows, "an integer >= 1", lambda v: v >= 1)
     ov = json.dumps(overrides, sort_keys=True, separators=(",", ":"))
-    return [SweepPoint(str(scene), ov, a, f, t, b, p, s, float(settle), float(duration),
-                       n_windows, scenes[p])
+    return [SweepPoint(str(scene), ov, a, f, t, b, p, s, settle, duration, n_windows, scenes[p])
             for p, b, (f, t), a, s in itertools.product(flats, angles, drives, amplitudes, seeds)]
 
 
@@ -220,9 +262,12 @@ def make_grid(scene: str = "paper", overrides: dict | None = None, amplitudes=(1
 def run_point(point: SweepPoint) -> dict:
     """Run one grid point and return its CSV row (a dict over :data:`COLUMNS`).
 
-    A :class:`SimulationUnstable` point gives a row with ``status = "unstable"``
-    and the message in ``error`` (NaN results) instead of stopping the sweep;
-    any other exception propagates.
+    ``status``: ``ok``; ``empty`` when no particle stayed in the trough for the whole
+    window (V_m is NaN: nothing to average); ``unstable`` for a
+    :class:`SimulationUnstable` point (the message in ``error``, NaN results) instead of
+    stopping the sweep; any other exception propagates.  ``duration`` is the window
+    actually measured (sub-windows are rounded to whole drive periods);
+    ``settled`` whether the initial pile came to rest within ``settle_time_max``.
     """
     from ..simulation import Simulation
     from ..theory import throw_number
@@ -232,22 +277,26 @@ def run_point(point: SweepPoint) -> dict:
     sc = point.scene
     row = dict.fromkeys(COLUMNS, "")
     row.update(point.coordinates())
-    row.update(n_particles=sc.n_particles, worker=f"{socket.gethostname()}:{os.getpid()}",
+    row.update(duration="", n_particles=sc.n_particles,
+               worker=f"{socket.gethostname()}:{os.getpid()}",
                throw_number=throw_number(point.amplitude, point.frequency, point.angle_deg,
                                          sc.trough_angle_deg, sc.gravity))
     build = math.nan
     try:
         sim = Simulation(sc, seed=point.seed)
         build = time.perf_counter() - t0
-        row["dt"] = sim.dt
+        row.update(dt=sim.dt, settled=bool(getattr(sim, "settled", True)))
         sim.set_drive(point.amplitude, point.frequency, point.angle_deg)
         steps = sim.advance(point.settle)
         res = sim.measure(point.duration, n_windows=point.n_windows)
         d = res.to_dict()
         row.update({k: d[k] for k in ("conveying_velocity", "conveying_velocity_stderr",
-                                      "n_measured", "n_discharged")})
+                                      "n_measured", "n_discharged", "duration")})
         row.update({k: v for k, v in d.items() if k.startswith("pile_")})
         row.update(status="ok", steps=steps + res.steps)
+        if not math.isfinite(res.conveying_velocity):
+            row.update(status="empty", error="no particle stayed in the trough for the whole "
+                       f"measuring window (n_measured = {res.n_measured}): V_m undefined")
     except SimulationUnstable as exc:
         row.update(status="unstable", error=str(exc).replace("\n", " "),
                    conveying_velocity=math.nan, conveying_velocity_stderr=math.nan)
@@ -267,55 +316,153 @@ def _cell(value) -> str:
 
 
 def _typed(row: dict) -> dict:
+    """Cells as int / float / bool, empty cells as None; ValueError on a bad number."""
     out = {}
     for k, v in row.items():
         if k in _STR_COLUMNS or v is None:
             out[k] = v
         elif v == "":
             out[k] = None
+        elif k in _BOOL_COLUMNS:
+            if v not in ("True", "False"):
+                raise ValueError(f"{k} = {v!r} is not True or False")
+            out[k] = v == "True"
         elif k in _INT_COLUMNS:
             out[k] = int(float(v))
         else:
-            try:
-                out[k] = float(v)
-            except ValueError:
-                out[k] = v
+            out[k] = float(v)
     return out
 
 
-def _repair_tail(path: Path) -> None:
-    """Drop a partial last line (a run killed while writing a row)."""
-    with open(path, "rb+") as fh:
-        fh.seek(0, os.SEEK_END)
-        size = fh.tell()
-        if size == 0:
-            return
-        fh.seek(size - 1)
-        if fh.read(1) == b"\n":
-            return
-        fh.seek(0)
-        data = fh.read()
-        fh.truncate(data.rfind(b"\n") + 1)
+def _not_sweep(path: Path, why: str) -> ValueError:
+    return ValueError(f"{path} is not a vibrogym sweep CSV ({why}); it was left untouched: "
+                      "write to a new file")
 
 
-def _read_raw(path: Path) -> tuple[list[str] | None, list[dict]]:
-    if not path.exists() or path.stat().st_size == 0:
-        return None, []
-    with open(path, newline="") as fh:
-        reader = csv.DictReader(fh)
-        header = list(reader.fieldnames or [])
-        missing = [c for c in KEY_COLUMNS if c not in header]
-        if missing:
-            raise ValueError(f"{path} is not a vibrogym sweep CSV: columns {missing} missing; "
-                             "write to a new file")
-        rows = [r for r in reader if None not in r.values() and None not in r]
-    return header, rows
+def _check_header(path: Path, first: bytes) -> list[str]:
+    """The header of ``path`` from its first line, or ValueError if it is not a sweep CSV."""
+    try:
+        header = next(csv.reader([first.decode("utf-8").rstrip("\r\n")]))
+    except (UnicodeDecodeError, csv.Error, StopIteration):
+        raise _not_sweep(path, "its first line is not a CSV header") from None
+    missing = [c for c in SWEEP_FILE_COLUMNS if c not in header]
+    if missing:
+        raise _not_sweep(path, f"columns {missing} missing from its header")
+    return header
+
+
+def _read_file(path: Path, what: str = "read") -> tuple[list[str] | None, list[dict], bool]:
+    """(header, rows, partial): the header (None for a missing or empty file), the typed
+    rows with their line number in ``"_line"``, and whether the last line is partial
+    (no newline: a run killed while writing it; that line is not among the rows).
+    Unparsable rows are skipped with a warning naming the line; ValueError if the file
+    is not a sweep CSV.  Reading never changes the file."""
+    if not path.exists():
+        return None, [], False
+    if path.is_dir():
+        raise ValueError(f"{path} is a directory, not a sweep CSV file")
+    data = path.read_bytes()
+    if not data:
+        return None, [], False
+    nl = data.find(b"\n")
+    if nl < 0:
+        if (",".join(COLUMNS)).encode().startswith(data):     # a header cut while written
+            return None, [], True
+        raise _not_sweep(path, "it has no complete first line")
+    header = _check_header(path, data[:nl + 1])
+    partial = not data.endswith(b"\n")
+    body = data[nl + 1:data.rfind(b"\n") + 1].decode("utf-8", errors="replace")
+    rows = []
+    reader = csv.reader(io.StringIO(body, newline=""))
+    line = 1
+    while True:
+        try:
+            cells = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            line = reader.line_num + 1
+            warnings.warn(f"{path}:{line}: unparsable row skipped ({exc})", stacklevel=3)
+            continue
+        line = 1 + reader.line_num
+        if not cells:
+            continue
+        if len(cells) != len(header):
+            warnings.warn(f"{path}:{line}: unparsable row skipped ({len(cells)} cells, the "
+                          f"header has {len(header)})", stacklevel=3)
+            continue
+        try:
+            row = _typed(dict(zip(header, cells)))
+            row_key(row)
+        except (ValueError, TypeError, KeyError) as exc:
+            warnings.warn(f"{path}:{line}: unparsable row skipped ({exc})", stacklevel=3)
+            continue
+        row["_line"] = line
+        rows.append(row)
+    return header, rows, partial
+
+
+def _last_per_key(path: Path, rows: list[dict]) -> dict:
+    """{key: row}, the last row of a key winning; a key repeated after an ``ok`` row is a
+    duplicate (warned, naming both lines), after any other status a retry (silent)."""
+    last: dict = {}
+    for r in rows:
+        k = row_key(r)
+        prev = last.get(k)
+        if prev is not None and prev["status"] == "ok":
+            warnings.warn(f"{path}:{r['_line']}: duplicate row: the point of line "
+                          f"{prev['_line']} again; the later row is used", stacklevel=3)
+        last[k] = r
+    return last
 
 
 def read_results(path) -> list[dict]:
-    """The rows of a sweep CSV, numbers as int / float, empty cells as None."""
-    _header, rows = _read_raw(Path(path))
-    return [_typed(r) for r in rows]
+    """The rows of a sweep CSV, one per key (the last row of a key wins: a retried point's
+    new row replaces the failed one), in file order; numbers as int / float, ``settled``
+    as bool, empty cells as None.  Unparsable or duplicate rows give a warning naming the
+    line; a partial last line is ignored."""
+    path = Path(path)
+    _header, rows, _partial = _read_file(path)
+    keep = {id(r) for r in _last_per_key(path, rows).values()}
+    return [{k: v for k, v in r.items() if k != "_line"} for r in rows if id(r) in keep]
+
+
+def _prepare_for_append(path: Path) -> tuple[list[str] | None, list[dict]]:
+    """Under the lock: validate ``path`` (refusing a non-sweep file untouched), drop only a
+    partial last line, and bring a file of an older layout to :data:`COLUMNS` (a copy
+    of the original is kept as ``<csv>.bak``).  Returns (header to append with, or None
+    for a new file; the rows)."""
+    header, rows, partial = _read_file(path)
+    if partial:
+        data = path.read_bytes()
+        cut = data.rfind(b"\n") + 1
+        with open(path, "rb+") as fh:
+            fh.truncate(cut)
+        warnings.warn(f"{path}: dropped a partial last line (a run killed while writing "
+                      f"it): {data[cut:cut + 60]!r}...; that point is run again", stacklevel=3)
+    if header is None or set(COLUMNS) <= set(header):
+        return header, rows
+    extra = [c for c in header if c not in COLUMNS]
+    new_header = list(COLUMNS) + extra
+    backup = Path(str(path) + ".bak")
+    shutil.copy2(path, backup)
+    tmp = Path(str(path) + ".tmp")
+    with open(path, newline="") as src, open(tmp, "w", newline="") as dst:
+        reader = csv.reader(src)
+        next(reader)
+        writer = csv.writer(dst)
+        writer.writerow(new_header)
+        for cells in reader:
+            if len(cells) == len(header):
+                d = dict(zip(header, cells))
+                writer.writerow([d.get(c, "") for c in new_header])
+        dst.flush()
+        os.fsync(dst.fileno())
+    os.replace(tmp, path)
+    warnings.warn(f"{path}: written by an older vibrogym (no {sorted(set(COLUMNS) - set(header))}"
+                  f" columns); rewritten with the current columns, the original kept as "
+                  f"{backup}; its rows have no scene hash and are not reused", stacklevel=3)
+    return new_header, rows
 
 
 @dataclass
@@ -328,22 +475,29 @@ class SweepSummary:
     unstable: int         # of those, status "unstable"
     wall_time_s: float
     engine: str           # "in-process", "local cluster (N workers)" or the scheduler address
+    empty: int = 0        # of those, status "empty" (no particle stayed for the whole window)
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
 
 
-def pending(points: list[SweepPoint], path, retry_failed: bool = False) -> list[SweepPoint]:
-    """The points not yet in the CSV at ``path`` (with ``retry_failed``: not yet ``ok``),
-    in grid order, duplicates dropped."""
-    _header, rows = _read_raw(Path(path))
-    seen = {row_key(r) for r in rows if not retry_failed or r.get("status") == "ok"}
+def _todo(points: list[SweepPoint], path: Path, rows: list[dict], retry_failed: bool):
+    last = _last_per_key(path, rows)
+    seen = {k for k, r in last.items() if not retry_failed or r.get("status") == "ok"}
     todo = []
     for p in points:
         if p.key() not in seen:
             seen.add(p.key())
             todo.append(p)
     return todo
+
+
+def pending(points: list[SweepPoint], path, retry_failed: bool = False) -> list[SweepPoint]:
+    """The points not yet in the CSV at ``path`` (with ``retry_failed``: not yet ``ok``),
+    in grid order, duplicates dropped.  Reads only."""
+    path = Path(path)
+    _header, rows, _partial = _read_file(path)
+    return _todo(points, path, rows, retry_failed)
 
 
 def run_sweep(points: list[SweepPoint], path, workers: int | None = None,
@@ -354,62 +508,56 @@ def run_sweep(points: list[SweepPoint], path, workers: int | None = None,
     ``address``: join the Dask scheduler there (``tcp://host:port``); otherwise a
     local cluster of ``workers`` processes (default: all cores; 0 = run in this
     process without Dask).  ``retry_failed``: also rerun points whose row has a
-    status other than ``ok`` (the new row is appended; readers should take the last
-    row of a key).  Nothing is started when every point is done already.
+    status other than ``ok`` (the new row is appended; :func:`read_results` keeps the
+    last row of a key).  The file is locked (:class:`SweepFileLock`), validated and
+    repaired before anything starts; nothing is started when every point is done.
+    Missing parent directories are created.
     """
     from tqdm import tqdm
 
     t0 = time.perf_counter()
     path = Path(path)
-    if path.exists():
-        _repair_tail(path)
-    header, _rows = _read_raw(path)
-    todo = pending(points, path, retry_failed)
-    skipped = len(points) - len(todo)
-    n_workers = default_workers() if workers is None else int(workers)
-    if n_workers < 0:
-        raise ValueError(f"workers = {workers!r} is invalid: must be an integer >= 0")
-    if not todo:
-        engine = "none (nothing left to run)"
-    elif address:
-        engine = address
-    else:
-        engine = "in-process" if n_workers == 0 else \
-            f"local cluster ({min(n_workers, len(todo))} workers)"
-    unstable = 0
-    if not todo:
-        return SweepSummary(str(path), len(points), skipped, 0, 0,
-                            time.perf_counter() - t0, engine)
-    use_dask = bool(address) or n_workers > 0
+    n_workers = default_workers() if workers is None else \
+        integer("workers", workers, "an integer >= 0", lambda v: v >= 0)
+    if path.is_dir():
+        raise ValueError(f"{path} is a directory: give a CSV file path")
+    path.parent.mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
+        stack.enter_context(SweepFileLock(path))
+        header, rows = _prepare_for_append(path)
+        todo = _todo(points, path, rows, retry_failed)
+        skipped = len(points) - len(todo)
+        if not todo:
+            return SweepSummary(str(path), len(points), skipped, 0, 0,
+                                time.perf_counter() - t0, "none (nothing left to run)")
+        use_dask = bool(address) or n_workers > 0
+        engine = address if address else "in-process" if n_workers == 0 else \
+            f"local cluster ({min(n_workers, len(todo))} workers)"
+        fh = stack.enter_context(open(path, "a", newline=""))
+        writer = csv.DictWriter(fh, fieldnames=header or list(COLUMNS), extrasaction="ignore",
+                                restval="")
+        if header is None:
+            writer.writeheader()
+            fh.flush()
+            os.fsync(fh.fileno())
         client = stack.enter_context(dask_client(min(n_workers, len(todo)), address)) \
             if use_dask else None
-        path.parent.mkdir(parents=True, exist_ok=True)
         bar = stack.enter_context(tqdm(total=len(todo), desc="sweep", unit="point",
                                        disable=not progress, file=sys.stderr))
-        with open(path, "a", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=header or list(COLUMNS),
-                                    extrasaction="ignore", restval="")
-            if header is None:
-                writer.writeheader()
-                fh.flush()
-
-            def write(row):
-                nonlocal unstable
-                writer.writerow({k: _cell(v) for k, v in row.items()})
-                fh.flush()
-                os.fsync(fh.fileno())
-                if row["status"] != "ok":
-                    unstable += 1
-                    bar.write(f"unstable: a = {row['amplitude']:g} m, f = {row['frequency']:g} Hz,"
-                              f" beta = {row['angle_deg']:g} deg, p = {row['flat_ratio']:g}, "
-                              f"seed {row['seed']}: {row['error']}", file=sys.stderr)
-                bar.set_postfix_str(f"V_m = {row['conveying_velocity'] * 1e3:.2f} mm/s",
-                                    refresh=False)
-                bar.update(1)
-
-            rows = map_unordered(client, run_point, todo) if use_dask else map(run_point, todo)
-            for row in rows:
-                write(row)
-    return SweepSummary(str(path), len(points), skipped, len(todo), unstable,
-                        time.perf_counter() - t0, engine)
+        counts = {"unstable": 0, "empty": 0}
+        rows_in = map_unordered(client, run_point, todo) if use_dask else map(run_point, todo)
+        for row in rows_in:
+            writer.writerow({k: _cell(v) for k, v in row.items()})
+            fh.flush()
+            os.fsync(fh.fileno())
+            if row["status"] != "ok":
+                counts[row["status"]] = counts.get(row["status"], 0) + 1
+                bar.write(f"{row['status']}: a = {row['amplitude']:g} m, f = "
+                          f"{row['frequency']:g} Hz, beta = {row['angle_deg']:g} deg, p = "
+                          f"{row['flat_ratio']:g}, seed {row['seed']}: {row['error']}",
+                          file=sys.stderr)
+            bar.set_postfix_str(f"V_m = {row['conveying_velocity'] * 1e3:.2f} mm/s",
+                                refresh=False)
+            bar.update(1)
+    return SweepSummary(str(path), len(points), skipped, len(todo), counts["unstable"],
+                        time.perf_counter() - t0, engine, counts["empty"])
