@@ -7,7 +7,14 @@ the human-readable and ``--json`` reports and the exit codes:
 * 2 -- bad input (argparse usage errors, an invalid or unknown scene field, an
   unknown scene, a non-positive frequency, ...), reported as ``error: ...`` on
   stderr before any simulation starts;
-* 3 -- the simulation became unstable (:class:`vibrogym.SimulationUnstable`).
+* 3 -- the simulation became unstable (:class:`vibrogym.SimulationUnstable`);
+* 4 -- the result was computed and printed, but an output file (``--plot``,
+  ``--markdown``, ``--chart``) could not be written.
+
+Output files are checked before any work (:func:`check_output`: an existing parent
+directory, not a directory, writable; plots end in one of :data:`PLOT_SUFFIXES`), and
+results are printed before optional files are written, so a failing plot never loses a
+computed V_m.
 
 Example::
 
@@ -19,18 +26,24 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 import tomllib
+from pathlib import Path
 
 import numpy as np
 
 from . import __version__
 from .errors import SimulationUnstable
+from .validation import integer, invalid, number
 
-__all__ = ["main", "build_parser", "parse_overrides"]
+__all__ = ["main", "build_parser", "parse_overrides", "check_output", "PLOT_SUFFIXES"]
 
-EXIT_OK, EXIT_USAGE, EXIT_UNSTABLE = 0, 2, 3
+EXIT_OK, EXIT_USAGE, EXIT_UNSTABLE, EXIT_OUTPUT = 0, 2, 3, 4
+# picture formats of --plot / --chart: the ones the non-interactive Agg setup writes
+# (raster PNG and the vector SVG and PDF backends); the format follows the suffix
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
 
 class _InputError(ValueError):
@@ -58,10 +71,32 @@ def parse_overrides(items: list[str] | None) -> dict:
     return out
 
 
-def _finite(name: str, value: float, allowed: str, ok) -> float:
-    if not (math.isfinite(value) and ok(value)):
-        raise _InputError(f"{name} = {value!r} is invalid: must be {allowed}")
-    return value
+def check_output(option: str, path, suffixes: tuple[str, ...] | None = None) -> Path:
+    """``path`` as a Path if a file can be written there, else ValueError naming ``option``:
+    the suffix is one of ``suffixes`` (case-insensitive; None: any), the path is not a
+    directory, its parent directory exists, and the file (if it exists) or the directory
+    (if not) is writable -- tried, not guessed from permission bits.  Nothing is left
+    behind: an existing file is opened for appending and closed unchanged, a new one is
+    created and removed."""
+    p = Path(path)
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        invalid(option, str(path), "a file name ending in " + ", ".join(suffixes))
+    if p.is_dir() or str(path).endswith(os.sep):
+        invalid(option, str(path), "a file, not a directory")
+    parent = p.parent
+    if not parent.is_dir():
+        invalid(option, str(path), f"a file in an existing directory ({parent} "
+                f"{'is not a directory' if parent.exists() else 'does not exist'})")
+    try:
+        if p.exists():
+            with open(p, "ab"):
+                pass
+        else:
+            os.close(os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+            os.unlink(p)
+    except OSError as exc:
+        invalid(option, str(path), f"a writable file ({exc.strerror or exc})")
+    return p
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,7 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "e.g. --set flat_ratio=0.81 --set normal_model=hertz")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.add_argument("--plot", metavar="PNG", default=None,
-                     help="write the final flow pattern to this PNG file")
+                     help="write the final flow pattern to this file (.png, .svg or .pdf), "
+                          "after the result is printed")
     run.add_argument("--progress", action="store_true", help="show progress bars on stderr")
     run.set_defaults(func=_cmd_run)
 
@@ -116,7 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--markdown", metavar="MD", default=None,
                        help="write the result table (markdown) to this file")
     bench.add_argument("--chart", metavar="PNG", default=None,
-                       help="write the particle-steps/s against n chart to this PNG")
+                       help="write the particle-steps/s against n chart to this file "
+                            "(.png, .svg or .pdf)")
     bench.add_argument("--json", action="store_true", help="print the raw result as JSON")
     bench.set_defaults(func=_cmd_bench)
 
@@ -151,7 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--set", dest="overrides", action="append", default=[],
                        metavar="KEY=VALUE", help="override a scene field (TOML value), repeatable")
     sweep.add_argument("--out", default="sweep.csv",
-                       help="CSV file to append rows to (default: sweep.csv)")
+                       help="CSV file to append rows to, in an existing directory "
+                            "(default: sweep.csv); locked while the sweep runs")
     sweep.add_argument("--workers", type=int, default=None,
                        help="local cluster worker processes (default: all cores; "
                             "0 = run in this process without Dask)")
@@ -168,29 +206,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _write_outputs(writers) -> int:
+    """Run each (what, write) after the result was printed; an error line per failure."""
+    code = EXIT_OK
+    for what, write in writers:
+        try:
+            write()
+        except Exception as exc:             # noqa: BLE001 -- the result is printed already
+            print(f"error: could not write {what}: {type(exc).__name__}: {exc} "
+                  "(the result above is complete)",
+                  file=sys.stderr)
+            code = EXIT_OUTPUT
+    return code
+
+
 def _cmd_bench(args) -> int:
     from .studies import bench as B
+    markdown = args.markdown and check_output("--markdown", args.markdown)
+    chart = args.chart and check_output("--chart", args.chart, PLOT_SUFFIXES)
     if args.quick:
         result = B.run_benchmark(flat_ratios=(1.0, 0.64), counts=(105, 420), batch_worlds=(1, 2),
                                  compile_time=False, particle_steps=2e6)
     else:
         result = B.run_benchmark()
     table = B.format_markdown(result)
-    if args.markdown:
-        with open(args.markdown, "w") as fh:
-            fh.write(table)
-    if args.chart:
-        B.plot_chart(result, args.chart)
-    print(json.dumps(_jsonable(result), indent=1) if args.json else table)
-    return EXIT_OK
+    print(json.dumps(_jsonable(result), indent=1) if args.json else table, flush=True)
+    writers = []
+    if markdown:
+        writers.append((f"--markdown {markdown}", lambda: markdown.write_text(table)))
+    if chart:
+        writers.append((f"--chart {chart}", lambda: B.plot_chart(result, str(chart))))
+    return _write_outputs(writers)
 
 
 # ------------------------------------------------------------------- sweep
 def _cmd_sweep(args) -> int:
     from .studies import sweep as S
 
-    if args.workers is not None and args.workers < 0:
-        raise _InputError(f"workers = {args.workers!r} is invalid: must be an integer >= 0")
+    integer("workers", args.workers, "an integer >= 0", lambda v: v >= 0, none_ok=True)
+    if not args.dry_run:
+        check_output("--out", args.out)
     points = S.make_grid(scene=args.scene, overrides=parse_overrides(args.overrides),
                          amplitudes=args.amplitude, frequencies=args.frequency,
                          periods=args.period, angles=args.angle, flat_ratios=args.flat_ratio,
@@ -213,21 +268,22 @@ def _cmd_sweep(args) -> int:
         print(json.dumps(_jsonable(summary.to_dict())))
     else:
         print(f"{summary.total} points: {summary.run} run, {summary.skipped} already in "
-              f"{summary.path}; {summary.unstable} unstable; {summary.wall_time_s:.1f} s "
+              f"{summary.path}; {summary.unstable} unstable, {summary.empty} empty; "
+              f"{summary.wall_time_s:.1f} s "
               f"on {summary.engine}")
     return EXIT_OK
 
 
 # --------------------------------------------------------------------- run
 def _drive(args) -> tuple[float, float, float]:
-    a = _finite("amplitude", args.amplitude, "a finite number >= 0 (m)", lambda v: v >= 0)
+    a = number("amplitude", args.amplitude, "a finite number >= 0 (m)", lambda v: v >= 0)
     if args.period is not None:
-        t = _finite("period", args.period, "a finite number > 0 (s)", lambda v: v > 0)
+        t = number("period", args.period, "a finite number > 0 (s)", lambda v: v > 0)
         f = 1.0 / t
     else:
         f = 100.0 if args.frequency is None else args.frequency
-        f = _finite("frequency", f, "a finite number > 0 (Hz)", lambda v: v > 0)
-    b = _finite("angle", args.angle, "in [-90, 90] degrees", lambda v: -90.0 <= v <= 90.0)
+        f = number("frequency", f, "a finite number > 0 (Hz)", lambda v: v > 0)
+    b = number("angle", args.angle, "in [-90, 90] degrees", lambda v: -90.0 <= v <= 90.0)
     return a, f, b
 
 
@@ -255,10 +311,10 @@ def _cmd_run(args) -> int:
 
     # --- all input checks before any simulation starts
     amplitude, frequency, angle = _drive(args)
-    duration = _finite("duration", args.duration, "a finite number > 0 (s)", lambda v: v > 0)
-    settle = _finite("settle", args.settle, "a finite number >= 0 (s)", lambda v: v >= 0)
-    if args.seed < 0:
-        raise _InputError(f"seed = {args.seed!r} is invalid: must be a non-negative integer")
+    duration = number("duration", args.duration, "a finite number > 0 (s)", lambda v: v > 0)
+    settle = number("settle", args.settle, "a finite number >= 0 (s)", lambda v: v >= 0)
+    integer("seed", args.seed, "a non-negative integer", lambda v: v >= 0)
+    plot = args.plot and check_output("--plot", args.plot, PLOT_SUFFIXES)
     overrides = parse_overrides(args.overrides)
     from .fidelity import load_fidelity
     scene = load_scene(args.scene)
@@ -278,14 +334,7 @@ def _cmd_run(args) -> int:
     steps = settle_steps + res.steps
     pps = scene.n_particles * steps / wall if wall > 0 else math.nan
 
-    plot_path = None
-    if args.plot:
-        from .picture import save_flow_pattern
-        title = (f"{scene.name}: p = {scene.flat_ratio:g}, A = {amplitude * 1e3:g} mm, "
-                 f"f = {frequency:g} Hz, beta = {angle:g} deg, t = {sim.time:.3f} s, "
-                 f"V_m = {res.conveying_velocity * 1e3:.2f} mm/s")
-        plot_path = str(save_flow_pattern(sim, args.plot, title=title))
-
+    plot_path = str(plot) if plot else None
     report = dict(res.to_dict())
     report.update({
         "scene": scene.name, "fidelity": args.fidelity, "flat_ratio": scene.flat_ratio,
@@ -299,10 +348,21 @@ def _cmd_run(args) -> int:
         "solver": sim.solver_stats(), "scene_params": scene.to_dict(),
     })
     if args.json:
-        print(json.dumps(_jsonable(report), allow_nan=False))
+        print(json.dumps(_jsonable(report), allow_nan=False), flush=True)
     else:
         _print_human(report, res)
-    return EXIT_OK
+        sys.stdout.flush()
+    if not plot:
+        return EXIT_OK
+
+    def write_plot():                        # after the report: a failure loses no V_m
+        from .picture import save_flow_pattern
+        title = (f"{scene.name}: p = {scene.flat_ratio:g}, A = {amplitude * 1e3:g} mm, "
+                 f"f = {frequency:g} Hz, beta = {angle:g} deg, t = {sim.time:.3f} s, "
+                 f"V_m = {res.conveying_velocity * 1e3:.2f} mm/s")
+        save_flow_pattern(sim, plot, title=title)
+
+    return _write_outputs([(f"--plot {plot}", write_plot)])
 
 
 def _print_human(r: dict, res) -> None:
