@@ -30,6 +30,7 @@ import os
 import sys
 import time
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -391,12 +392,18 @@ def _print_human(r: dict, res) -> None:
 
 
 # -------------------------------------------------------------------- main
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"warning: {message}", file=sys.stderr if file is None else file)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``vibrogym`` command; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)            # usage errors exit 2 via argparse
     try:
-        return args.func(args)
+        with warnings.catch_warnings():       # "warning: ..." lines, not source excerpts
+            warnings.showwarning = _show_warning
+            return args.func(args)
     except ValueError as exc:                 # bad input: scene fields, names, drive
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE

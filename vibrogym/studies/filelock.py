@@ -98,8 +98,8 @@ class SweepFileLock:
                     same_host = owner.get("host") == host and isinstance(owner.get("pid"), int)
                     if not flocked and not (same_host and not _pid_alive(owner["pid"])):
                         raise self._busy(owner)
-                    warnings.warn(f"taking over the stale lock {self.path} "
-                                  f"({owner.get('pid', '?')} on {owner.get('host', '?')} is "
+                    warnings.warn(f"taking over the stale lock {self.path} (pid "
+                                  f"{owner.get('pid', '?')} on {owner.get('host', '?')} is "
                                   "not running any more)", stacklevel=3)
                 me = json.dumps({"pid": os.getpid(), "host": host,
                                  "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")})

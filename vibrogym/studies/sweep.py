@@ -439,7 +439,7 @@ def _prepare_for_append(path: Path) -> tuple[list[str] | None, list[dict]]:
         with open(path, "rb+") as fh:
             fh.truncate(cut)
         warnings.warn(f"{path}: dropped a partial last line (a run killed while writing "
-                      f"it): {data[cut:cut + 60]!r}...; that point is run again", stacklevel=3)
+                      f"it): {data[cut:cut + 60]!r}; its point is not in the file", stacklevel=3)
     if header is None or set(COLUMNS) <= set(header):
         return header, rows
     extra = [c for c in header if c not in COLUMNS]
