@@ -64,6 +64,7 @@ def forbid(monkeypatch):
 # ------------------------------------------------------- foreign files stay untouched
 @pytest.mark.parametrize("content", [
     b"precious notes without a newline",
+    b"scene,overrides",                         # no newline, even if it looks like ours
     b"a,b,c\n1,2,3\n4,5",                       # a CSV, but not a sweep's, partial tail
     b"amplitude,seed\n1e-4,0\n",                # some sweep columns only
     b"\xff\xfe\x00binary\n\x00\x01",

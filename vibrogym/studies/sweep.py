@@ -351,7 +351,7 @@ def _check_header(path: Path, first: bytes) -> list[str]:
     return header
 
 
-def _read_file(path: Path, what: str = "read") -> tuple[list[str] | None, list[dict], bool]:
+def _read_file(path: Path) -> tuple[list[str] | None, list[dict], bool]:
     """(header, rows, partial): the header (None for a missing or empty file), the typed
     rows with their line number in ``"_line"``, and whether the last line is partial
     (no newline: a run killed while writing it; that line is not among the rows).
@@ -365,16 +365,13 @@ def _read_file(path: Path, what: str = "read") -> tuple[list[str] | None, list[d
     if not data:
         return None, [], False
     nl = data.find(b"\n")
-    if nl < 0:
-        if (",".join(COLUMNS)).encode().startswith(data):     # a header cut while written
-            return None, [], True
+    if nl < 0:              # the header goes out in one write: never ours, never touched
         raise _not_sweep(path, "it has no complete first line")
     header = _check_header(path, data[:nl + 1])
     partial = not data.endswith(b"\n")
     body = data[nl + 1:data.rfind(b"\n") + 1].decode("utf-8", errors="replace")
     rows = []
     reader = csv.reader(io.StringIO(body, newline=""))
-    line = 1
     while True:
         try:
             cells = next(reader)
