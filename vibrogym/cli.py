@@ -138,7 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a scene field (TOML value), repeatable, "
                           "e.g. --set flat_ratio=0.81 --set normal_model=hertz")
     run.add_argument("--json", action="store_true", help="print one JSON object")
-    run.add_argument("--plot", metavar="PNG", default=None,
+    run.add_argument("--plot", metavar="FILE", default=None,
                      help="write the final flow pattern to this file (.png, .svg or .pdf), "
                           "after the result is printed")
     run.add_argument("--progress", action="store_true", help="show progress bars on stderr")
@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="n in {105, 420}, p in {1, 0.64}, B in {1, 2}, no compile probe")
     bench.add_argument("--markdown", metavar="MD", default=None,
                        help="write the result table (markdown) to this file")
-    bench.add_argument("--chart", metavar="PNG", default=None,
+    bench.add_argument("--chart", metavar="FILE", default=None,
                        help="write the particle-steps/s against n chart to this file "
                             "(.png, .svg or .pdf)")
     bench.add_argument("--json", action="store_true", help="print the raw result as JSON")
