@@ -11,7 +11,6 @@ import json
 import math
 import os
 
-import pytest
 
 import vibrogym.picture as picture
 import vibrogym.simulation as vsim

@@ -19,7 +19,6 @@ from agents.open_loop import (AmplitudeStaircase, Chirp, ConstantDrive, Frequenc
 from vibrogym.control import run_episode
 from vibrogym.env import task as core
 from vibrogym.env.config import EnvConfig
-from vibrogym.env.piles import PILES, geometric_twin
 
 SOFT = dict(n_particles=8, stiffness_pp=5.8e4, stiffness_pw=1.15e5)
 ENV = dict(n_particles=8, stiffness_scale=100.0, control_interval=0.01)

@@ -33,10 +33,10 @@ import tomllib
 import warnings
 from pathlib import Path
 
-import numpy as np
 
 from . import __version__
 from .errors import SimulationUnstable
+from .jsonout import json_text
 from .validation import integer, invalid, number
 
 __all__ = ["main", "build_parser", "parse_overrides", "check_output", "PLOT_SUFFIXES"]
@@ -231,7 +231,7 @@ def _cmd_bench(args) -> int:
     else:
         result = B.run_benchmark()
     table = B.format_markdown(result)
-    print(json.dumps(_jsonable(result), indent=1) if args.json else table, flush=True)
+    print(json_text(result, indent=1) if args.json else table, flush=True)
     writers = []
     if markdown:
         writers.append((f"--markdown {markdown}", lambda: markdown.write_text(table)))
@@ -266,7 +266,7 @@ def _cmd_sweep(args) -> int:
               "again to resume", file=sys.stderr)
         return 130
     if args.json:
-        print(json.dumps(_jsonable(summary.to_dict())))
+        print(json_text(summary.to_dict()))
     else:
         print(f"{summary.total} points: {summary.run} run, {summary.skipped} already in "
               f"{summary.path}; {summary.unstable} unstable, {summary.empty} empty; "
@@ -286,24 +286,6 @@ def _drive(args) -> tuple[float, float, float]:
         f = number("frequency", f, "a finite number > 0 (Hz)", lambda v: v > 0)
     b = number("angle", args.angle, "in [-90, 90] degrees", lambda v: -90.0 <= v <= 90.0)
     return a, f, b
-
-
-def _jsonable(value):
-    """Plain JSON types; numpy scalars/arrays become floats/lists, non-finite floats None."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        value = float(value)
-        return value if math.isfinite(value) else None
-    if value is None or isinstance(value, str):
-        return value
-    return str(value)
 
 
 def _cmd_run(args) -> int:
@@ -349,7 +331,7 @@ def _cmd_run(args) -> int:
         "solver": sim.solver_stats(), "scene_params": scene.to_dict(),
     })
     if args.json:
-        print(json.dumps(_jsonable(report), allow_nan=False), flush=True)
+        print(json_text(report), flush=True)
     else:
         _print_human(report, res)
         sys.stdout.flush()

@@ -14,18 +14,19 @@ all follow :class:`Controller`, and :func:`run_episode` is the only episode loop
 * :func:`run_episode` -- reset, then act / step until the episode ends (or ``max_steps``),
   returning an :class:`Episode`: the return, the steps, rewards, actions, observations and
   the per-step values of the chosen ``info`` keys as arrays.
-* :func:`json_text` -- JSON of records and summaries, with null for non-finite numbers.
+* :func:`json_text` (from :mod:`vibrogym.jsonout`) -- JSON of records and summaries,
+  with null for non-finite numbers.
 """
 from __future__ import annotations
 
-import json
 import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Protocol, runtime_checkable
+from typing import Callable, Iterable, Protocol, runtime_checkable
 
 import numpy as np
 
+from .jsonout import json_text
 from .validation import integer, invalid
 
 __all__ = ["Controller", "CallablePolicy", "SB3Policy", "Episode", "as_controller",
@@ -210,20 +211,3 @@ def run_episode(env, controller, seed: int | None = None, options: dict | None =
                    None if options is None else dict(options), {"controller": repr(ctrl)})
 
 
-def _plain(value: Any):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, (set, frozenset)):
-        return sorted(value)
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
-
-
-def json_text(obj, **kwargs) -> str:
-    """JSON text of ``obj`` (numpy values as plain numbers) with null, never NaN or Infinity,
-    for non-finite floats; ``kwargs`` go to ``json.dumps`` (e.g. ``indent``)."""
-    plain = json.loads(json.dumps(obj, default=_plain), parse_constant=lambda _name: None)
-    return json.dumps(plain, allow_nan=False, **kwargs)
