@@ -1,4 +1,8 @@
-"""The fused time stepper: forces, velocity-Verlet integration, boundaries, guard.
+"""The fused time stepper: velocity-Verlet integration, boundaries, guard.
+
+This module owns the time loop.  Force assembly (walls, pairs) lives in
+:mod:`.contacts` (``compute_forces`` is re-exported here); the integrator is a
+set of inlined scalar updates: ``half_kick``, ``drift``, ``closing_half_kick``.
 
 ``advance_world`` takes many steps in one compiled call with the vessel drive
 evaluated inside; ``advance_batch`` advances many independent worlds in
@@ -25,252 +29,32 @@ import math
 
 import numba as nb
 
+from .contacts import compute_forces  # noqa: F401  (public entry point, re-exported)
 from .drive import vessel_kinematics
-from .forces import normal_force, radius_of_curvature, tangential_force
-from .geometry import line_contact, pair_contact_cs, rotate_unit
+from .geometry import rotate_unit
 from .layout import *  # noqa: F401,F403  (row and index names)
 from .neighbors import build_pairs
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring):
-    """Force (N), torque (N m), new spring, power in (W), elastic energy (J), overlap (m)."""
-    r = state[P_R, i]
-    cx = state[P_X, i]
-    cy = state[P_Y, i]
-    if (cx - px) * mx + (cy - py) * my >= r:      # bounding circle clear of the line
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0
-    cos_t = state[P_COS, i]
-    sin_t = state[P_SIN, i]
-    b = state[P_B, i]
-    overlap, qx, qy = line_contact(cx, cy, cos_t, sin_t, r, b, px, py, mx, my)
-    if overlap <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, overlap
-    ax = qx - cx
-    ay = qy - cy
-    w = state[P_W, i]
-    rel_x = state[P_VX, i] - w * ay - vwx
-    rel_y = state[P_VY, i] + w * ax - vwy
-    # n = -m points from the particle into the wall; t = (-n_y, n_x)
-    nx = -mx
-    ny = -my
-    tx = -ny
-    ty = nx
-    rate = rel_x * nx + rel_y * ny
-    slip = rel_x * tx + rel_y * ty
-    m_eff = state[P_M, i]
-    k = prm[K_K_PW]
-    rho_p = 1.0
-    if cfg[C_NORMAL] != NORMAL_LINEAR:
-        rho_p = radius_of_curvature(nx, ny, cos_t, sin_t, r, b)
-    f_n, e_el = normal_force(cfg[C_NORMAL], overlap, rate, k, prm[K_ZETA_PW], m_eff,
-                             prm[K_LENGTH], rho_p, rho_p, prm[K_DT])
-    f_t, xi = tangential_force(cfg[C_FRICTION], slip, f_n, prm[K_MU_PW], prm[K_GAMMA_T],
-                               m_eff, xi, prm[K_KT_RATIO] * k, dt_spring)
-    fx = -f_n * nx + f_t * tx
-    fy = -f_n * ny + f_t * ty
-    tq = ax * fy - ay * fx
-    power = fx * vwx + fy * vwy
-    if cfg[C_FRICTION] != FRICTION_COULOMB:
-        e_el += 0.5 * prm[K_KT_RATIO] * k * xi * xi
-    return fx, fy, tq, xi, power, e_el, overlap
+def half_kick(v, f, half_inv_mass):
+    """First half kick of velocity Verlet, v += (dt/2) f/m (``half_inv_mass`` = dt/(2m);
+    for the spin dt/(2I) with the torque).  Returns the new v and the kick itself."""
+    k = half_inv_mass * f
+    return v + k, k
 
 
-@nb.njit(cache=True, error_model="numpy")
-def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy,
-                   dt_spring):
-    """Forces and torques of the current state into P_FX, P_FY, P_TQ.
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def closing_half_kick(v_seen, f, half_inv_mass, k_first):
+    """Second half kick with the new force; it also takes back the first kick
+    ``k_first`` that extrapolated the velocity the dashpots saw (``v_seen``)."""
+    return v_seen + (half_inv_mass * f - k_first)
 
-    Returns the power (W) the vessel puts into the particles.  Sets
-    ``istate[I_ERR]`` on an overlap beyond the limit.
-    """
-    n = state.shape[1]
-    act = state[P_ACTIVE]
-    fxs = state[P_FX]
-    fys = state[P_FY]
-    tqs = state[P_TQ]
-    gx = prm[K_GX]
-    gy = prm[K_GY]
-    limit = prm[K_OVERLAP_LIMIT]
-    max_ratio = diag[D_MAX_OVERLAP]
-    length = prm[K_TROUGH_LENGTH]
-    right = cfg[C_RIGHT_END]
-    periodic = right == RIGHT_PERIODIC
-    # right-hand wall: the settling gate when set (it stands in front of any end wall)
-    if prm[K_GATE] > 0.0:
-        right_x = prm[K_GATE]
-    else:
-        right_x = length if right == RIGHT_WALL else 0.0
-    power = 0.0
-    elastic = 0.0
-    has_left = not periodic and cfg[C_LEFT_WALL] == 1
-    has_right = not periodic and right_x > 0.0
-    for i in range(n):
-        if act[i] == 0.0:
-            continue
-        m = state[P_M, i]
-        fx = m * gx
-        fy = m * gy
-        tq = 0.0
-        b_i = state[P_B, i]
-        r_i = state[P_R, i]
-        cx = state[P_X, i]
-        touching = 0.0
-        for wall in range(3):
-            # 0: floor y = ves_y; 1: left wall x = ves_x; 2: right wall or settling gate
-            if wall == 0:
-                if state[P_Y, i] - ves_y >= r_i:        # bounding circle above the floor
-                    state[P_XI_FLOOR, i] = 0.0
-                    continue
-                wx, mx, my, row = ves_x, 0.0, 1.0, P_XI_FLOOR
-            elif wall == 1:
-                if not has_left or cx - ves_x >= r_i:
-                    state[P_XI_LEFT, i] = 0.0
-                    continue
-                wx, mx, my, row = ves_x, 1.0, 0.0, P_XI_LEFT
-            else:
-                if not has_right or ves_x + right_x - cx >= r_i:
-                    state[P_XI_RIGHT, i] = 0.0
-                    continue
-                wx, mx, my, row = ves_x + right_x, -1.0, 0.0, P_XI_RIGHT
-            cfx, cfy, ctq, xi, pw, e_el, ovl = _wall_contact(
-                state, i, wx, ves_y, mx, my, ves_vx, ves_vy, state[row, i], prm, cfg, dt_spring)
-            state[row, i] = xi
-            if ovl > 0.0:
-                touching += 1.0
-            fx += cfx
-            fy += cfy
-            tq += ctq
-            power += pw
-            elastic += e_el
-            if ovl > max_ratio * b_i:
-                max_ratio = ovl / b_i
-            if ovl > limit * b_i:
-                istate[I_ERR] = ERR_OVERLAP
-                istate[I_ERR_PARTICLE] = i
-                diag[D_ERR_VALUE] = ovl / b_i
-        fxs[i] = fx
-        fys[i] = fy
-        tqs[i] = tq
-        state[P_NCONTACT, i] = touching
-    # particle-particle
-    tol = prm[K_TOL]
-    max_iter = cfg[C_MAX_ITER]
-    k = prm[K_K_PP]
-    k_t = prm[K_KT_RATIO] * k
-    zeta = prm[K_ZETA_PP]
-    mu = prm[K_MU_PP]
-    gamma_t = prm[K_GAMMA_T]
-    half_length = 0.5 * length
-    contacts = 0
-    iter_sum = 0
-    solves = 0
-    iter_max = 0
-    fallbacks = 0
-    unconverged = 0
-    for p in range(istate[I_NPAIR]):
-        i = pairs[0, p]
-        j = pairs[1, p]
-        if act[i] == 0.0 or act[j] == 0.0:
-            pdata[PD_WARM, p] = 0.0
-            pdata[PD_XI, p] = 0.0
-            continue
-        dx = state[P_X, j] - state[P_X, i]
-        if periodic:     # positions are wrapped into [0, length): one image shift suffices
-            if dx > half_length:
-                dx -= length
-            elif dx < -half_length:
-                dx += length
-        dy = state[P_Y, j] - state[P_Y, i]
-        r_i = state[P_R, i]
-        r_j = state[P_R, j]
-        reach = r_i + r_j
-        if dx * dx + dy * dy >= reach * reach:
-            pdata[PD_WARM, p] = 0.0
-            pdata[PD_XI, p] = 0.0
-            continue
-        b_i = state[P_B, i]
-        b_j = state[P_B, j]
-        ci = state[P_COS, i]
-        si = state[P_SIN, i]
-        cj = state[P_COS, j]
-        sj = state[P_SIN, j]
-        overlap, nx, ny, ax, ay, iters, fallback, converged = pair_contact_cs(
-            dx, dy, ci, si, r_i, b_i, cj, sj, r_j, b_j, pdata[PD_NX, p], pdata[PD_NY, p],
-            pdata[PD_WARM, p] != 0.0, tol, max_iter)
-        if iters > 0:
-            iter_sum += iters
-            solves += 1
-            if iters > iter_max:
-                iter_max = iters
-            if fallback:
-                fallbacks += 1
-            if not converged:
-                unconverged += 1
-        pdata[PD_NX, p] = nx
-        pdata[PD_NY, p] = ny
-        pdata[PD_WARM, p] = 1.0 if converged else 0.0
-        if overlap <= 0.0:
-            pdata[PD_XI, p] = 0.0
-            continue
-        contacts += 1
-        state[P_NCONTACT, i] += 1.0
-        state[P_NCONTACT, j] += 1.0
-        b_min = min(b_i, b_j)
-        if overlap > max_ratio * b_min:
-            max_ratio = overlap / b_min
-        if overlap > limit * b_min:
-            istate[I_ERR] = ERR_OVERLAP
-            istate[I_ERR_PARTICLE] = i
-            diag[D_ERR_VALUE] = overlap / b_min
-        # lever arms to the contact point
-        bx = ax - dx
-        by = ay - dy
-        w_i = state[P_W, i]
-        w_j = state[P_W, j]
-        rel_x = (state[P_VX, i] - w_i * ay) - (state[P_VX, j] - w_j * by)
-        rel_y = (state[P_VY, i] + w_i * ax) - (state[P_VY, j] + w_j * bx)
-        tx = -ny
-        ty = nx
-        rate = rel_x * nx + rel_y * ny
-        slip = rel_x * tx + rel_y * ty
-        m_i = state[P_M, i]
-        m_j = state[P_M, j]
-        m_eff = m_i * m_j / (m_i + m_j)
-        if cfg[C_NORMAL] == NORMAL_LINEAR:
-            rho_i = 1.0
-            rho_j = 1.0
-        else:
-            rho_i = radius_of_curvature(nx, ny, ci, si, r_i, b_i)
-            rho_j = radius_of_curvature(nx, ny, cj, sj, r_j, b_j)
-        f_n, e_el = normal_force(cfg[C_NORMAL], overlap, rate, k, zeta, m_eff, prm[K_LENGTH],
-                                 rho_i, rho_j, prm[K_DT])
-        f_t, xi = tangential_force(cfg[C_FRICTION], slip, f_n, mu, gamma_t, m_eff,
-                                   pdata[PD_XI, p], k_t, dt_spring)
-        pdata[PD_XI, p] = xi
-        elastic += e_el
-        if cfg[C_FRICTION] != FRICTION_COULOMB:
-            elastic += 0.5 * k_t * xi * xi
-        # force on i: -f_n n + f_t t ; on j the opposite
-        fx = -f_n * nx + f_t * tx
-        fy = -f_n * ny + f_t * ty
-        fxs[i] += fx
-        fys[i] += fy
-        tqs[i] += ax * fy - ay * fx
-        fxs[j] -= fx
-        fys[j] -= fy
-        tqs[j] -= bx * fy - by * fx
-    istate[I_NCONTACT] = contacts
-    diag[D_CONTACT_SUM] += contacts
-    diag[D_MAX_OVERLAP] = max_ratio
-    diag[D_FORCE_EVALS] += 1.0
-    diag[D_E_ELASTIC] = elastic
-    diag[D_ITER_SUM] += iter_sum
-    diag[D_SOLVES] += solves
-    diag[D_ITER_MAX] = max(diag[D_ITER_MAX], iter_max)
-    diag[D_FALLBACKS] += fallbacks
-    diag[D_UNCONVERGED] += unconverged
-    return power
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def drift(x, v, dt):
+    """Drift of velocity Verlet: x += v dt with the half-step velocity (also the angle)."""
+    return x + v * dt
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -409,12 +193,10 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             if act[i] == 0.0:
                 continue
             inv_m = half / state[P_M, i]
-            kx = inv_m * state[P_FX, i]
-            ky = inv_m * state[P_FY, i]
-            vx = state[P_VX, i] + kx
-            vy = state[P_VY, i] + ky
-            x_new = state[P_X, i] + vx * dt
-            y_new = state[P_Y, i] + vy * dt
+            vx, kx = half_kick(state[P_VX, i], state[P_FX, i], inv_m)
+            vy, ky = half_kick(state[P_VY, i], state[P_FY, i], inv_m)
+            x_new = drift(state[P_X, i], vx, dt)
+            y_new = drift(state[P_Y, i], vy, dt)
             state[P_X, i] = x_new
             state[P_Y, i] = y_new
             ddx = x_new - state[P_XREF, i]
@@ -429,9 +211,8 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             state[P_VX, i] = vx + kx
             state[P_VY, i] = vy + ky
             if rotation:
-                kw = half * state[P_TQ, i] / state[P_I, i]
-                w = state[P_W, i] + kw
-                state[P_TH, i] += w * dt
+                w, kw = half_kick(state[P_W, i], state[P_TQ, i], half / state[P_I, i])
+                state[P_TH, i] = drift(state[P_TH, i], w, dt)
                 if state[P_R, i] != state[P_B, i]:   # a disk's contacts ignore its angle
                     # turn (cos, sin) by w dt (a Taylor series for small turns; re-synced
                     # with the angle at every neighbour-list build)
@@ -457,10 +238,13 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             if act[i] == 0.0:
                 continue
             inv_m = half / state[P_M, i]
-            state[P_VX, i] += inv_m * state[P_FX, i] - state[P_KX, i]
-            state[P_VY, i] += inv_m * state[P_FY, i] - state[P_KY, i]
+            state[P_VX, i] = closing_half_kick(state[P_VX, i], state[P_FX, i], inv_m,
+                                               state[P_KX, i])
+            state[P_VY, i] = closing_half_kick(state[P_VY, i], state[P_FY, i], inv_m,
+                                               state[P_KY, i])
             if rotation:
-                state[P_W, i] += half * state[P_TQ, i] / state[P_I, i] - state[P_KW, i]
+                state[P_W, i] = closing_half_kick(state[P_W, i], state[P_TQ, i],
+                                                  half / state[P_I, i], state[P_KW, i])
         diag[D_WORK_IN] += power * dt
         diag[D_WORK_ABS] += abs(power) * dt
         istate[I_STEP] += 1

@@ -1,0 +1,273 @@
+"""Force assembly: wall contacts, particle pairs and ``compute_forces``.
+
+This module owns how a contact becomes forces on its bodies.  Both kinds of
+contact -- a particle against a wall line (floor, end walls, settling gate) and
+a pair of particles -- go through one routine, ``contact_force``: given the
+contact normal, the lever arms from each centre to the contact point, the
+bodies' velocities, the overlap and the contact's material constants, it
+evaluates the normal law (eq. 6) and the tangential law (eq. 7) from
+:mod:`.forces` and returns the force on the first body, its torque (eqs.
+12-13, real lever arm), the updated tangential history and the stored elastic
+energy.  A wall is a body of infinite mass moving with the vessel (zero lever
+arm, no spin).  The geometry (overlap, normal, contact point) comes from
+:mod:`.geometry`; ``compute_forces`` loops over particles (gravity, walls)
+and the candidate pairs of the neighbour list and sums into ``P_FX``,
+``P_FY``, ``P_TQ``, with the overlap guard and the solver statistics.
+"""
+import numba as nb
+
+from .forces import normal_force, radius_of_curvature, tangential_force
+from .geometry import line_contact, pair_contact_cs
+from .layout import *  # noqa: F401,F403  (row and index names)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def contact_force(normal_model, friction_model, nx, ny, overlap, ax, ay, vix, viy, wi,
+                  bx, by, vjx, vjy, wj, m_eff, k, zeta, mu, gamma_t, k_t, length, rho_i, rho_j,
+                  dt, xi, dt_spring):
+    """Force of one contact on body i.
+
+    n = (nx, ny) is the unit normal from body i towards body j (or into the wall);
+    a = (ax, ay) and b = (bx, by) are the lever arms (m) from the centres of i and j
+    to the contact point, v and w their velocities (m/s) and spins (rad/s); a wall
+    passes its velocity with b = 0, w_j = 0.  Returns (f_x, f_y) on i (N; j gets
+    the opposite), the torque on i about its centre (N m), the updated tangential
+    spring xi (m) and the elastic energy (J) stored in the contact.
+    """
+    rel_x = (vix - wi * ay) - (vjx - wj * by)
+    rel_y = (viy + wi * ax) - (vjy + wj * bx)
+    tx = -ny
+    ty = nx
+    rate = rel_x * nx + rel_y * ny
+    slip = rel_x * tx + rel_y * ty
+    f_n, e_el = normal_force(normal_model, overlap, rate, k, zeta, m_eff, length, rho_i, rho_j,
+                             dt)
+    f_t, xi = tangential_force(friction_model, slip, f_n, mu, gamma_t, m_eff, xi, k_t, dt_spring)
+    if friction_model != FRICTION_COULOMB:
+        e_el += 0.5 * k_t * xi * xi
+    # force on i: -f_n n + f_t t
+    fx = -f_n * nx + f_t * tx
+    fy = -f_n * ny + f_t * ty
+    return fx, fy, ax * fy - ay * fx, xi, e_el
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring):
+    """Particle i against the wall line through (px, py) with unit inward normal m.
+
+    The wall moves with (vwx, vwy).  Returns force (N), torque (N m), new spring,
+    power in (W), elastic energy (J) and overlap (m; <= 0 when not touching).
+    """
+    r = state[P_R, i]
+    cx = state[P_X, i]
+    cy = state[P_Y, i]
+    if (cx - px) * mx + (cy - py) * my >= r:      # bounding circle clear of the line
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0
+    cos_t = state[P_COS, i]
+    sin_t = state[P_SIN, i]
+    b = state[P_B, i]
+    overlap, qx, qy = line_contact(cx, cy, cos_t, sin_t, r, b, px, py, mx, my)
+    if overlap <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, overlap
+    # n = -m points from the particle into the wall
+    nx = -mx
+    ny = -my
+    k = prm[K_K_PW]
+    rho_p = 1.0
+    if cfg[C_NORMAL] != NORMAL_LINEAR:
+        rho_p = radius_of_curvature(nx, ny, cos_t, sin_t, r, b)
+    fx, fy, tq, xi, e_el = contact_force(
+        cfg[C_NORMAL], cfg[C_FRICTION], nx, ny, overlap, qx - cx, qy - cy,
+        state[P_VX, i], state[P_VY, i], state[P_W, i], 0.0, 0.0, vwx, vwy, 0.0,
+        state[P_M, i], k, prm[K_ZETA_PW], prm[K_MU_PW], prm[K_GAMMA_T], prm[K_KT_RATIO] * k,
+        prm[K_LENGTH], rho_p, rho_p, prm[K_DT], xi, dt_spring)
+    power = fx * vwx + fy * vwy
+    return fx, fy, tq, xi, power, e_el, overlap
+
+
+@nb.njit(cache=True, error_model="numpy")
+def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy,
+                   dt_spring):
+    """Forces and torques of the current state into P_FX, P_FY, P_TQ.
+
+    Returns the power (W) the vessel puts into the particles.  Sets
+    ``istate[I_ERR]`` on an overlap beyond the limit.
+    """
+    n = state.shape[1]
+    act = state[P_ACTIVE]
+    fxs = state[P_FX]
+    fys = state[P_FY]
+    tqs = state[P_TQ]
+    gx = prm[K_GX]
+    gy = prm[K_GY]
+    limit = prm[K_OVERLAP_LIMIT]
+    max_ratio = diag[D_MAX_OVERLAP]
+    length = prm[K_TROUGH_LENGTH]
+    right = cfg[C_RIGHT_END]
+    periodic = right == RIGHT_PERIODIC
+    # right-hand wall: the settling gate when set (it stands in front of any end wall)
+    if prm[K_GATE] > 0.0:
+        right_x = prm[K_GATE]
+    else:
+        right_x = length if right == RIGHT_WALL else 0.0
+    power = 0.0
+    elastic = 0.0
+    has_left = not periodic and cfg[C_LEFT_WALL] == 1
+    has_right = not periodic and right_x > 0.0
+    for i in range(n):
+        if act[i] == 0.0:
+            continue
+        m = state[P_M, i]
+        fx = m * gx
+        fy = m * gy
+        tq = 0.0
+        b_i = state[P_B, i]
+        r_i = state[P_R, i]
+        cx = state[P_X, i]
+        touching = 0.0
+        for wall in range(3):
+            # 0: floor y = ves_y; 1: left wall x = ves_x; 2: right wall or settling gate
+            if wall == 0:
+                if state[P_Y, i] - ves_y >= r_i:        # bounding circle above the floor
+                    state[P_XI_FLOOR, i] = 0.0
+                    continue
+                wx, mx, my, row = ves_x, 0.0, 1.0, P_XI_FLOOR
+            elif wall == 1:
+                if not has_left or cx - ves_x >= r_i:
+                    state[P_XI_LEFT, i] = 0.0
+                    continue
+                wx, mx, my, row = ves_x, 1.0, 0.0, P_XI_LEFT
+            else:
+                if not has_right or ves_x + right_x - cx >= r_i:
+                    state[P_XI_RIGHT, i] = 0.0
+                    continue
+                wx, mx, my, row = ves_x + right_x, -1.0, 0.0, P_XI_RIGHT
+            cfx, cfy, ctq, xi, pw, e_el, ovl = wall_contact(
+                state, i, wx, ves_y, mx, my, ves_vx, ves_vy, state[row, i], prm, cfg, dt_spring)
+            state[row, i] = xi
+            if ovl > 0.0:
+                touching += 1.0
+            fx += cfx
+            fy += cfy
+            tq += ctq
+            power += pw
+            elastic += e_el
+            if ovl > max_ratio * b_i:
+                max_ratio = ovl / b_i
+            if ovl > limit * b_i:
+                istate[I_ERR] = ERR_OVERLAP
+                istate[I_ERR_PARTICLE] = i
+                diag[D_ERR_VALUE] = ovl / b_i
+        fxs[i] = fx
+        fys[i] = fy
+        tqs[i] = tq
+        state[P_NCONTACT, i] = touching
+    # particle-particle
+    tol = prm[K_TOL]
+    max_iter = cfg[C_MAX_ITER]
+    k = prm[K_K_PP]
+    k_t = prm[K_KT_RATIO] * k
+    zeta = prm[K_ZETA_PP]
+    mu = prm[K_MU_PP]
+    gamma_t = prm[K_GAMMA_T]
+    normal_model = cfg[C_NORMAL]
+    friction_model = cfg[C_FRICTION]
+    c_length = prm[K_LENGTH]
+    dt = prm[K_DT]
+    half_length = 0.5 * length
+    contacts = 0
+    iter_sum = 0
+    solves = 0
+    iter_max = 0
+    fallbacks = 0
+    unconverged = 0
+    for p in range(istate[I_NPAIR]):
+        i = pairs[0, p]
+        j = pairs[1, p]
+        if act[i] == 0.0 or act[j] == 0.0:
+            pdata[PD_WARM, p] = 0.0
+            pdata[PD_XI, p] = 0.0
+            continue
+        dx = state[P_X, j] - state[P_X, i]
+        if periodic:     # positions are wrapped into [0, length): one image shift suffices
+            if dx > half_length:
+                dx -= length
+            elif dx < -half_length:
+                dx += length
+        dy = state[P_Y, j] - state[P_Y, i]
+        r_i = state[P_R, i]
+        r_j = state[P_R, j]
+        reach = r_i + r_j
+        if dx * dx + dy * dy >= reach * reach:
+            pdata[PD_WARM, p] = 0.0
+            pdata[PD_XI, p] = 0.0
+            continue
+        b_i = state[P_B, i]
+        b_j = state[P_B, j]
+        ci = state[P_COS, i]
+        si = state[P_SIN, i]
+        cj = state[P_COS, j]
+        sj = state[P_SIN, j]
+        overlap, nx, ny, ax, ay, iters, fallback, converged = pair_contact_cs(
+            dx, dy, ci, si, r_i, b_i, cj, sj, r_j, b_j, pdata[PD_NX, p], pdata[PD_NY, p],
+            pdata[PD_WARM, p] != 0.0, tol, max_iter)
+        if iters > 0:
+            iter_sum += iters
+            solves += 1
+            if iters > iter_max:
+                iter_max = iters
+            if fallback:
+                fallbacks += 1
+            if not converged:
+                unconverged += 1
+        pdata[PD_NX, p] = nx
+        pdata[PD_NY, p] = ny
+        pdata[PD_WARM, p] = 1.0 if converged else 0.0
+        if overlap <= 0.0:
+            pdata[PD_XI, p] = 0.0
+            continue
+        contacts += 1
+        state[P_NCONTACT, i] += 1.0
+        state[P_NCONTACT, j] += 1.0
+        b_min = min(b_i, b_j)
+        if overlap > max_ratio * b_min:
+            max_ratio = overlap / b_min
+        if overlap > limit * b_min:
+            istate[I_ERR] = ERR_OVERLAP
+            istate[I_ERR_PARTICLE] = i
+            diag[D_ERR_VALUE] = overlap / b_min
+        # lever arms to the contact point
+        bx = ax - dx
+        by = ay - dy
+        m_i = state[P_M, i]
+        m_j = state[P_M, j]
+        if normal_model == NORMAL_LINEAR:
+            rho_i = 1.0
+            rho_j = 1.0
+        else:
+            rho_i = radius_of_curvature(nx, ny, ci, si, r_i, b_i)
+            rho_j = radius_of_curvature(nx, ny, cj, sj, r_j, b_j)
+        fx, fy, tq_i, xi, e_el = contact_force(
+            normal_model, friction_model, nx, ny, overlap, ax, ay,
+            state[P_VX, i], state[P_VY, i], state[P_W, i], bx, by,
+            state[P_VX, j], state[P_VY, j], state[P_W, j], m_i * m_j / (m_i + m_j),
+            k, zeta, mu, gamma_t, k_t, c_length, rho_i, rho_j, dt, pdata[PD_XI, p], dt_spring)
+        pdata[PD_XI, p] = xi
+        elastic += e_el
+        fxs[i] += fx
+        fys[i] += fy
+        tqs[i] += tq_i
+        fxs[j] -= fx
+        fys[j] -= fy
+        tqs[j] -= bx * fy - by * fx
+    istate[I_NCONTACT] = contacts
+    diag[D_CONTACT_SUM] += contacts
+    diag[D_MAX_OVERLAP] = max_ratio
+    diag[D_FORCE_EVALS] += 1.0
+    diag[D_E_ELASTIC] = elastic
+    diag[D_ITER_SUM] += iter_sum
+    diag[D_SOLVES] += solves
+    diag[D_ITER_MAX] = max(diag[D_ITER_MAX], iter_max)
+    diag[D_FALLBACKS] += fallbacks
+    diag[D_UNCONVERGED] += unconverged
+    return power
