@@ -8,7 +8,9 @@ timing.  Reported per case: particle-steps per second on one core, steps per
 second, the split of a step into broad phase / contact forces / integration
 (the first two timed separately on a snapshot of the state), contact-solve
 iterations, and for the batched kernel the throughput over B worlds on 1 and
-2 threads.  Compile time is measured in fresh subprocesses with an empty and
+2 threads.  Dense rows: the environment's own bed (periodic scene, 40 particles, driven at
+throw number ~1, a = 0.05 mm), with ~2 particle contacts per particle instead of the
+bench bed's ~0.2.  Compile time is measured in fresh subprocesses with an empty and
 then a filled numba cache.  Timings are wall-clock on this machine; nothing
 here asserts a speed.
 """
@@ -36,6 +38,7 @@ DEPTH = 4                 # layers of particles in the bed
 SETTLE_TIME = 0.05        # s of settling before the drive starts
 WARMUP_TIME = 0.05        # s of driven motion (after a 20 ms drive ramp) before timing
 DRIVE = (1e-4, 100.0, 30.0)
+DENSE_DRIVE = (5e-5, 100.0, 30.0)   # throw number ~1: a dense bed, ~2 contacts per particle
 
 
 def bench_scene(flat_ratio: float, n: int):
@@ -82,9 +85,28 @@ def _copies(world):
             ("state", "pairs", "pdata", "pairs2", "pdata2", "cells", "istate", "diag")}
 
 
+def dense_simulation(flat_ratio: float, seed: int = 0) -> Simulation:
+    """The environment's bed: the periodic scene (40 particles), settled, driven at
+    throw number ~1 (``DENSE_DRIVE``) for ``WARMUP_TIME`` after the drive ramp.
+    About 2 particle contacts per particle (the hopping bench bed has ~0.2)."""
+    sim = Simulation(load_scene("periodic").replace(flat_ratio=flat_ratio), seed=seed)
+    sim.set_drive(*DENSE_DRIVE)
+    sim.advance(WARMUP_TIME)
+    return sim
+
+
+def measure_dense(flat_ratio: float, particle_steps: float = 2e7) -> dict:
+    """Time the single-world stepper on the dense environment bed (``dense_simulation``)."""
+    sim = dense_simulation(flat_ratio)
+    return dict(_measure(sim, flat_ratio, sim.scene.n_particles, particle_steps), bed="dense")
+
+
 def measure_single(flat_ratio: float, n: int, particle_steps: float = 2e7) -> dict:
     """Time the single-world stepper on one bench bed."""
-    sim = prepared_simulation(flat_ratio, n)
+    return _measure(prepared_simulation(flat_ratio, n), flat_ratio, n, particle_steps)
+
+
+def _measure(sim: Simulation, flat_ratio: float, n: int, particle_steps: float) -> dict:
     steps = max(200, int(particle_steps / n))
     before = sim.solver_stats()
     before_contacts = sim.world.diag[L.D_CONTACT_SUM]
@@ -194,16 +216,22 @@ def machine_info() -> dict:
 
 def run_benchmark(flat_ratios=(1.0, 0.81, 0.64), counts=(105, 420, 1680, 6720),
                   batch_worlds=(1, 2, 8, 32), threads=(1, 2), compile_time=True,
-                  particle_steps=2e7, progress=True) -> dict:
-    """The whole benchmark as a dict (see the module docstring)."""
+                  particle_steps=2e7, progress=True, dense=(1.0, 0.81)) -> dict:
+    """The whole benchmark as a dict (see the module docstring); ``dense``: flat ratios of
+    the dense environment-bed rows (``measure_dense``)."""
     cases = [(p, n) for p in flat_ratios for n in counts]
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(cases) + len(batch_worlds) * len(threads), desc="bench", unit="case")
-    result = {"machine": machine_info(), "single": [], "batch": []}
+        bar = tqdm(total=len(cases) + len(dense) + len(batch_worlds) * len(threads),
+                   desc="bench", unit="case")
+    result = {"machine": machine_info(), "single": [], "dense": [], "batch": []}
     for p, n in cases:
         result["single"].append(measure_single(p, n, particle_steps))
+        if bar:
+            bar.update()
+    for p in dense:
+        result["dense"].append(measure_dense(p, particle_steps))
         if bar:
             bar.update()
     for b in batch_worlds:
@@ -226,7 +254,11 @@ def format_markdown(result: dict) -> str:
              "contacts | integration | steps per rebuild | solve iterations mean / max | "
              "particle contacts per particle |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in result["single"]:
+    rows = result["single"] + result.get("dense", [])
+    for r in rows:
+        if r.get("bed") == "dense" and r is rows[len(result["single"])]:
+            lines.append("| **dense env bed** (periodic scene, a = 0.05 mm, 100 Hz, 30 deg) |"
+                         + " |" * 10)
         lines.append(f"| {r['flat_ratio']:g} | {r['n']} | {r['particle_steps_per_s']:.3g} | "
                      f"{r['steps_per_s']:.3g} | {r['ns_per_particle_step']:.0f} | "
                      f"{100 * r['share_broad_phase']:.0f} % | {100 * r['share_contact']:.0f} % | "
