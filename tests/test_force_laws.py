@@ -58,10 +58,11 @@ def test_friction_caps_at_mu_fn_and_opposes_slip():
 
 
 def test_auto_dt_covers_stiff_tangential_damping():
-    """gamma_t = 1e6 1/s: the viscous friction rate, not the contact duration, sets dt."""
+    """gamma_t = 1e6 1/s, Cundall-Strack (explicit dashpot): the viscous friction rate, not
+    the contact duration, sets dt.  (``coulomb`` is implicit: tests/test_implicit_friction.py.)"""
     from vibrogym.contact_params import TANGENTIAL_MARGIN, auto_dt, contact_duration, tangential_rate
     sc = small_scene(n_particles=6, tangential_damping=1e6, right_end="wall", trough_length=0.1,
-                     fill_width=0.1)
+                     fill_width=0.1, friction_model="cundall_strack")
     assert auto_dt(sc) == pytest.approx(TANGENTIAL_MARGIN / tangential_rate(sc))
     assert auto_dt(sc) < sc.dt_fraction * contact_duration(sc)
     sim = vg.Simulation(sc, seed=0)        # settles without tripping the guard

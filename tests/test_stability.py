@@ -80,14 +80,15 @@ def test_flat_ellipses_down_to_p_0_2_are_stable_at_the_default_dt(preset):
         run_corners(scene_at("periodic", preset, flat_ratio=0.2, n_particles=30), 30.0)
 
 
-def test_automatic_dt_follows_an_almost_unregularised_coulomb_law():
-    """gamma_t = 1e8 1/s (close to sign(v_t)): the automatic dt shrinks with it, so a block
-    below its friction angle creeps at the regularised rate g sin(alpha)/gamma_t (5 %)
+def test_almost_unregularised_coulomb_law_creeps_at_the_automatic_dt():
+    """gamma_t = 1e8 1/s (close to sign(v_t)): the viscous branch is implicit, so the
+    automatic dt does not shrink with gamma_t (gamma_t dt ~ 400) and a block below its
+    friction angle still creeps at the regularised rate g sin(alpha)/gamma_t (5 %)
     instead of chattering."""
     sc = vg.load_scene("paper").replace(n_particles=1, rotation=False, trough_angle_deg=10.0,
                                         right_end="wall", trough_length=0.5, fill_width=0.1,
                                         restitution_pw=0.3, tangential_damping=1e8)
-    assert auto_dt(sc) * sc.tangential_damping <= 0.5 + 1e-12
+    assert auto_dt(sc) * sc.tangential_damping > 100.0
     sim = vg.Simulation(sc, seed=0, settle=False)
     sink = sc.particle_mass * sc.gravity * math.cos(sc.trough_angle) / sc.stiffness_pw
     sim.place([[0.3, sc.minor_radius - sink]])

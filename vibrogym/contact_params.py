@@ -16,8 +16,11 @@ particle-particle and particle-wall contacts with the *smallest* effective
 mass a contact point can see: 1/m_eff = 1/m + l^2/I per body with the longest
 lever arm l = r (a tangential or rotational mode at a flat ellipse's tip is
 faster than the normal mode through the centre).  The automatic step is
-``dt_fraction`` times that duration, capped so that the viscous branch of the
-regularised Coulomb friction (rate gamma_t (1 + m r^2/I)) is resolved.
+``dt_fraction`` times that duration.  The regularised Coulomb friction
+(``coulomb``) integrates its viscous branch implicitly
+(``vibrogym.dem.forces.implicit_coulomb_force``), so gamma_t does not limit dt;
+the explicit dashpot of ``cundall_strack`` still caps dt at the resolution of
+its rate gamma_t (1 + m r^2/I).
 """
 from __future__ import annotations
 
@@ -84,7 +87,7 @@ def normal_contact_duration(scene: Scene, wall: bool = False) -> float:
     return math.pi * math.sqrt(0.5 * m / scene.stiffness_pp)
 
 
-TANGENTIAL_MARGIN = 0.5   # largest gamma_t-rate x dt of the viscous friction branch
+TANGENTIAL_MARGIN = 0.5   # largest gamma_t-rate x dt of an explicit viscous friction term
 
 
 def tangential_rate(scene: Scene) -> float:
@@ -102,17 +105,19 @@ def tangential_rate(scene: Scene) -> float:
 def auto_dt(scene: Scene) -> float:
     """The automatic time step (s).
 
-    ``dt_fraction`` x the shortest contact duration, and at most
-    ``TANGENTIAL_MARGIN`` / ``tangential_rate`` so that the explicit viscous
-    friction branch is resolved (beyond rate x dt = 2 the friction force
-    chatters between +-mu f_N from step to step; the cap keeps it from
-    diverging, but sticking is lost).  The second limit binds only for large
-    gamma_t: from gamma_t ~ 7e4 1/s for the paper disks.
+    ``dt_fraction`` x the shortest contact duration (normal mode, and the
+    rotational mode of a contact at a flat ellipse's tip through the lever arm r
+    in the effective mass).  For ``cundall_strack`` also at most
+    ``TANGENTIAL_MARGIN`` / ``tangential_rate``, so that its explicit viscous
+    term is resolved (beyond rate x dt = 2 it chatters between +-mu f_N; the
+    limit binds from gamma_t ~ 7e4 1/s for the paper disks).  ``coulomb`` has
+    no such limit: its viscous branch is implicit and stable at any gamma_t dt.
     """
     dt = scene.dt_fraction * contact_duration(scene)
-    rate = tangential_rate(scene)
-    if rate > 0.0:
-        dt = min(dt, TANGENTIAL_MARGIN / rate)
+    if scene.friction_model == "cundall_strack":
+        rate = tangential_rate(scene)
+        if rate > 0.0:
+            dt = min(dt, TANGENTIAL_MARGIN / rate)
     return dt
 
 

@@ -16,35 +16,55 @@ and the candidate pairs of the neighbour list and sums into ``P_FX``,
 """
 import numba as nb
 
-from .forces import normal_force, radius_of_curvature, tangential_force
+from .forces import implicit_coulomb_force, normal_force, radius_of_curvature, tangential_force
 from .geometry import line_contact, pair_contact_cs
 from .layout import *  # noqa: F401,F403  (row and index names)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def contact_force(normal_model, friction_model, nx, ny, overlap, ax, ay, vix, viy, wi,
-                  bx, by, vjx, vjy, wj, m_eff, k, zeta, mu, gamma_t, k_t, length, rho_i, rho_j,
-                  dt, xi, dt_spring):
+def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, vjy, wj,
+                  m_eff, k, zeta, mu, k_t, rho_i, rho_j, xi, dt_spring, sm_i, si_i, sm_j, si_j):
     """Force of one contact on body i.
 
     n = (nx, ny) is the unit normal from body i towards body j (or into the wall);
     a = (ax, ay) and b = (bx, by) are the lever arms (m) from the centres of i and j
     to the contact point, v and w their velocities (m/s) and spins (rad/s); a wall
-    passes its velocity with b = 0, w_j = 0.  Returns (f_x, f_y) on i (N; j gets
-    the opposite), the torque on i about its centre (N m), the updated tangential
-    spring xi (m) and the elastic energy (J) stored in the contact.
+    passes its velocity with b = 0, w_j = 0.  xi is the tangential history: the
+    Cundall-Strack spring (m), or the previous friction force (N) of the implicit
+    Coulomb law, whose tangential compliance uses the split inverse masses and
+    inertias sm = n_c/m, si = n_c/I of each body (n_c its contact count; si = 0
+    without rotation, sm_j = si_j = 0 for a wall).  Returns (f_x, f_y) on i (N;
+    j gets the opposite), the torque on i about its centre (N m), the updated
+    history xi and the elastic energy (J) stored in the contact.  k, zeta, mu, k_t:
+    the contact's stiffness (N/m), damping ratio, friction coefficient and
+    Cundall-Strack stiffness (N/m); rho: radii of curvature (m, Hertz law); the
+    rest comes from prm and cfg.  (Under 30 arguments: CPython turns longer
+    calls into a *args call, which numba cannot inline.)
     """
+    normal_model = cfg[C_NORMAL]
+    friction_model = cfg[C_FRICTION]
+    gamma_t = prm[K_GAMMA_T]
+    dt = prm[K_DT]
     rel_x = (vix - wi * ay) - (vjx - wj * by)
     rel_y = (viy + wi * ax) - (vjy + wj * bx)
     tx = -ny
     ty = nx
     rate = rel_x * nx + rel_y * ny
     slip = rel_x * tx + rel_y * ty
-    f_n, e_el = normal_force(normal_model, overlap, rate, k, zeta, m_eff, length, rho_i, rho_j,
-                             dt)
-    f_t, xi = tangential_force(friction_model, slip, f_n, mu, gamma_t, m_eff, xi, k_t, dt_spring)
-    if friction_model != FRICTION_COULOMB:
-        e_el += 0.5 * k_t * xi * xi
+    f_n, e_el = normal_force(normal_model, overlap, rate, k, zeta, m_eff, prm[K_LENGTH], rho_i,
+                             rho_j, dt)
+    if friction_model == FRICTION_COULOMB:
+        l_i = ax * nx + ay * ny      # arm of a tangential force about each centre
+        l_j = bx * nx + by * ny
+        compliance = sm_i + si_i * l_i * l_i + sm_j + si_j * l_j * l_j
+        f_t = implicit_coulomb_force(slip, f_n, mu, gamma_t, m_eff, compliance, xi, dt,
+                                     dt_spring)
+        xi = f_t
+    else:
+        f_t, xi = tangential_force(friction_model, slip, f_n, mu, gamma_t, m_eff, xi, k_t,
+                                   dt_spring)
+        if friction_model == FRICTION_CUNDALL_STRACK:
+            e_el += 0.5 * k_t * xi * xi
     # force on i: -f_n n + f_t t
     fx = -f_n * nx + f_t * tx
     fy = -f_n * ny + f_t * ty
@@ -52,10 +72,11 @@ def contact_force(normal_model, friction_model, nx, ny, overlap, ax, ay, vix, vi
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring):
+def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring, sm_i, si_i):
     """Particle i against the wall line through (px, py) with unit inward normal m.
 
-    The wall moves with (vwx, vwy).  Returns force (N), torque (N m), new spring,
+    The wall moves with (vwx, vwy); sm_i, si_i: split inverse mass and inertia
+    (see ``contact_force``).  Returns force (N), torque (N m), new spring,
     power in (W), elastic energy (J) and overlap (m; <= 0 when not touching).
     """
     r = state[P_R, i]
@@ -77,10 +98,10 @@ def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring):
     if cfg[C_NORMAL] != NORMAL_LINEAR:
         rho_p = radius_of_curvature(nx, ny, cos_t, sin_t, r, b)
     fx, fy, tq, xi, e_el = contact_force(
-        cfg[C_NORMAL], cfg[C_FRICTION], nx, ny, overlap, qx - cx, qy - cy,
+        prm, cfg, nx, ny, overlap, qx - cx, qy - cy,
         state[P_VX, i], state[P_VY, i], state[P_W, i], 0.0, 0.0, vwx, vwy, 0.0,
-        state[P_M, i], k, prm[K_ZETA_PW], prm[K_MU_PW], prm[K_GAMMA_T], prm[K_KT_RATIO] * k,
-        prm[K_LENGTH], rho_p, rho_p, prm[K_DT], xi, dt_spring)
+        state[P_M, i], k, prm[K_ZETA_PW], prm[K_MU_PW], prm[K_KT_RATIO] * k,
+        rho_p, rho_p, xi, dt_spring, sm_i, si_i, 0.0, 0.0)
     power = fx * vwx + fy * vwy
     return fx, fy, tq, xi, power, e_el, overlap
 
@@ -114,10 +135,24 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
     elastic = 0.0
     has_left = not periodic and cfg[C_LEFT_WALL] == 1
     has_right = not periodic and right_x > 0.0
+    rotation = cfg[C_ROTATION] == 1
+    split = cfg[C_FRICTION] == FRICTION_COULOMB    # the implicit friction's mass splitting
     for i in range(n):
         if act[i] == 0.0:
             continue
         m = state[P_M, i]
+        sm_i = 0.0
+        si_i = 0.0
+        if split:
+            # split inverse mass and inertia with the contact count of the last
+            # evaluation, refreshed only when the count changes (it seldom does)
+            n_c = max(state[P_NCONTACT, i], 1.0)
+            if n_c != state[P_NCONTACT_PREV, i]:
+                state[P_NCONTACT_PREV, i] = n_c
+                state[P_SPLIT_M, i] = n_c / m
+                state[P_SPLIT_I, i] = n_c / state[P_I, i] if rotation else 0.0
+            sm_i = state[P_SPLIT_M, i]
+            si_i = state[P_SPLIT_I, i]
         fx = m * gx
         fy = m * gy
         tq = 0.0
@@ -143,7 +178,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
                     continue
                 wx, mx, my, row = ves_x + right_x, -1.0, 0.0, P_XI_RIGHT
             cfx, cfy, ctq, xi, pw, e_el, ovl = wall_contact(
-                state, i, wx, ves_y, mx, my, ves_vx, ves_vy, state[row, i], prm, cfg, dt_spring)
+                state, i, wx, ves_y, mx, my, ves_vx, ves_vy, state[row, i], prm, cfg, dt_spring,
+                sm_i, si_i)
             state[row, i] = xi
             if ovl > 0.0:
                 touching += 1.0
@@ -169,11 +205,7 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
     k_t = prm[K_KT_RATIO] * k
     zeta = prm[K_ZETA_PP]
     mu = prm[K_MU_PP]
-    gamma_t = prm[K_GAMMA_T]
     normal_model = cfg[C_NORMAL]
-    friction_model = cfg[C_FRICTION]
-    c_length = prm[K_LENGTH]
-    dt = prm[K_DT]
     half_length = 0.5 * length
     contacts = 0
     iter_sum = 0
@@ -241,6 +273,15 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         by = ay - dy
         m_i = state[P_M, i]
         m_j = state[P_M, j]
+        sm_i = 0.0
+        si_i = 0.0
+        sm_j = 0.0
+        si_j = 0.0
+        if split:
+            sm_i = state[P_SPLIT_M, i]
+            si_i = state[P_SPLIT_I, i]
+            sm_j = state[P_SPLIT_M, j]
+            si_j = state[P_SPLIT_I, j]
         if normal_model == NORMAL_LINEAR:
             rho_i = 1.0
             rho_j = 1.0
@@ -248,10 +289,10 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
             rho_i = radius_of_curvature(nx, ny, ci, si, r_i, b_i)
             rho_j = radius_of_curvature(nx, ny, cj, sj, r_j, b_j)
         fx, fy, tq_i, xi, e_el = contact_force(
-            normal_model, friction_model, nx, ny, overlap, ax, ay,
+            prm, cfg, nx, ny, overlap, ax, ay,
             state[P_VX, i], state[P_VY, i], state[P_W, i], bx, by,
             state[P_VX, j], state[P_VY, j], state[P_W, j], m_i * m_j / (m_i + m_j),
-            k, zeta, mu, gamma_t, k_t, c_length, rho_i, rho_j, dt, pdata[PD_XI, p], dt_spring)
+            k, zeta, mu, k_t, rho_i, rho_j, pdata[PD_XI, p], dt_spring, sm_i, si_i, sm_j, si_j)
         pdata[PD_XI, p] = xi
         elastic += e_el
         fxs[i] += fx

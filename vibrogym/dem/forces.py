@@ -12,9 +12,14 @@ Normal
           half-space alone has no finite approach).  F(delta) is found by Newton.
           Damping uses the local tangent stiffness dF/d delta.
 Tangential
-  coulomb        f_T = -sign(v_t) min(mu f_N, gamma_t m_eff |v_t|)
+  coulomb        f_T = -sign(v_t) min(mu f_N, gamma_t m_eff |v_t|), its viscous
+                 branch integrated implicitly (``implicit_coulomb_force``), so
+                 gamma_t does not limit the time step
   cundall_strack spring k_t xi (xi integrates v_t) plus gamma_t m_eff v_t,
                  capped at mu f_N; at the cap xi is reset so k_t xi = mu f_N.
+  explicit Coulomb (kernel switch FRICTION_COULOMB_EXPLICIT, the law as written,
+                 evaluated with the step's slip; stable only for gamma_t-rate x dt < 2):
+                 kept as the reference of the implicit law.
 
 Forces in N, overlaps in m, velocities in m/s.
 """
@@ -22,7 +27,7 @@ import math
 
 import numba as nb
 
-from .layout import FRICTION_COULOMB, NORMAL_LINEAR
+from .layout import FRICTION_COULOMB, FRICTION_COULOMB_EXPLICIT, NORMAL_LINEAR
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -85,9 +90,14 @@ def normal_force(model, overlap, rate, stiffness, zeta, m_eff, length, rho_1, rh
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def tangential_force(model, slip, f_n, mu, gamma_t, m_eff, xi, k_t, dt):
-    """Tangential force (N) opposing slip (m/s), and the updated spring xi (m)."""
+    """Tangential force (N) opposing slip (m/s), and the updated spring xi (m).
+
+    The explicit laws: regularised Coulomb (``FRICTION_COULOMB`` or
+    ``FRICTION_COULOMB_EXPLICIT``) as written, or Cundall-Strack.  The stepper's
+    ``coulomb`` uses ``implicit_coulomb_force`` instead.
+    """
     cap = mu * f_n
-    if model == FRICTION_COULOMB:
+    if model == FRICTION_COULOMB or model == FRICTION_COULOMB_EXPLICIT:
         f_t = -gamma_t * m_eff * slip
         if f_t > cap:
             f_t = cap
@@ -112,3 +122,58 @@ def radius_of_curvature(nx, ny, cos_t, sin_t, r, b):
     l2 = -nx * sin_t + ny * cos_t
     q = r * r * l1 * l1 + b * b * l2 * l2
     return r * r * b * b / (q * math.sqrt(q))
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def implicit_coulomb_force(slip, f_n, mu, gamma_t, m_eff, compliance, f_prev, dt, dt_prev):
+    """Regularised Coulomb friction with its viscous branch integrated implicitly (N).
+
+    The law is f = -sign(v) min(mu f_N, c |v|), c = gamma_t m_eff.  Explicitly,
+    the viscous branch is a stiff linear damper: the slip v of a contact
+    responds to its own force as dv/dt = f / m_t, with the tangential
+    effective mass 1/m_t = sum over both bodies of 1/m + (a.n)^2/I (a the lever
+    arm to the contact point; a.n is the arm of a tangential force), so it
+    decays at the rate lambda = c/m_t, and velocity Verlet is stable only for
+    lambda dt < 2 (it chatters from lambda dt ~ 0.5): the old cap on dt.
+
+    Here the viscous force is the backward-Euler one.  ``slip`` is the slip at
+    the end of the step predicted with the previous forces (the stepper's
+    extrapolated velocity), which includes this contact's previous force
+    ``f_prev`` acting for ``dt_prev`` (dt; 0 when the velocities are not
+    extrapolated).  Without it the slip would be v_free = slip - dt_prev f_prev/m_t;
+    with the new force f it is v_free + dt f/m_t.  Asking f = -c (v_free + dt f/m_t)
+    gives, with ``compliance`` for 1/m_t,
+
+        f = -c v_free / (1 + c dt / m_t),   then |f| <= mu f_N (sliding),
+
+    i.e. the end slip v_free / (1 + lambda dt) of backward Euler (L-stable).
+
+    Properties (per contact, velocity Verlet, linear analysis in (v, f)):
+    * unconditionally stable: the step's amplification matrix has trace
+      1 - q/2 and determinant q/2 with q = lambda dt / (1 + lambda dt) < 1;
+    * the force never exceeds what stops the free slip within the step
+      (|f| dt / m_t < |v_free|), so the viscous branch cannot reverse it, and as
+      lambda dt -> infinity it becomes a sticking constraint;
+    * in steady state (f_prev = f) it is exactly f = -c v: a block below its
+      friction angle creeps at g sin(alpha)/gamma_t at any dt, as with the
+      explicit law at small dt;
+    * for lambda dt << 1 it equals the explicit law to O((lambda dt)^2) while
+      viscous, and the sliding branch (mu f_N) is unchanged.
+    Several contacts on one body are solved independently (a Jacobi sweep per
+    step), which can overshoot when they share a body; ``compliance`` = 1/m_t
+    is therefore computed with each body's inverse mass and inertia multiplied
+    by its number of contacts (mass splitting).  The split compliance D' bounds
+    the coupled one (W <= D' by Cauchy-Schwarz), which keeps the coupled
+    iteration stable for any dt (the per-mode analysis above with the
+    eigenvalue r of D'^-1 W in (0, 1]: trace 1 + q - 3qr/2, determinant
+    q (1 - r/2)); a single contact (n = 1) keeps the exact m_t.
+    """
+    c = gamma_t * m_eff
+    v_free = slip - dt_prev * compliance * f_prev
+    f_t = -c * v_free / (1.0 + c * dt * compliance)
+    cap = mu * f_n
+    if f_t > cap:
+        f_t = cap
+    elif f_t < -cap:
+        f_t = -cap
+    return f_t

@@ -28,17 +28,19 @@ P_FX, P_FY, P_TQ = 6, 7, 8          # force (N) and torque (N m) of the last eva
 P_R, P_B = 9, 10                    # semi-major and semi-minor axes (m)
 P_M, P_I = 11, 12                   # mass (kg), moment of inertia (kg m^2)
 P_XREF, P_YREF = 13, 14             # position at the last neighbour-list build (m)
-P_XI_FLOOR, P_XI_LEFT, P_XI_RIGHT = 15, 16, 17   # tangential spring of wall contacts (m)
+P_XI_FLOOR, P_XI_LEFT, P_XI_RIGHT = 15, 16, 17   # tangential history of wall contacts (as PD_XI)
 P_UNWRAP = 18                       # x offset added by periodic wraps / recirculation (m)
 P_ACTIVE = 19                       # 1.0 while in the trough, 0.0 once discharged
 P_KX, P_KY, P_KW = 20, 21, 22       # first half-kick of the current step (m/s, rad/s)
 P_COS, P_SIN = 23, 24               # cos and sin of P_TH, refreshed after every drift
 P_NCONTACT = 25                     # contacts (walls + particles) at the last force evaluation
-N_PFIELD = 26
+P_NCONTACT_PREV = 26                # max(1, contacts at the evaluation before): friction's mass splitting
+P_SPLIT_M, P_SPLIT_I = 27, 28       # P_NCONTACT_PREV / m (1/kg), / I (1/(kg m^2); 0 without rotation)
+N_PFIELD = 29
 
 # ---- per-pair history (rows of ``pdata``) ----
 PD_NX, PD_NY = 0, 1   # common normal of the last solve (unit vector), warm start
-PD_XI = 2       # tangential spring elongation (m), Cundall-Strack
+PD_XI = 2       # tangential spring elongation (m), Cundall-Strack; applied friction force (N), coulomb
 PD_WARM = 3     # 1.0 when PD_NX, PD_NY hold a usable start from the previous step
 N_PAIRF = 4
 
@@ -100,7 +102,7 @@ K_GATE = 17                         # x of a temporary retaining wall (m) used w
 N_PRM = 18
 
 C_NORMAL = 0        # 0 linear spring-dashpot, 1 Hertz line contact
-C_FRICTION = 1      # 0 regularised Coulomb, 1 Cundall-Strack
+C_FRICTION = 1      # 0 regularised Coulomb (implicit), 1 Cundall-Strack, 2 explicit Coulomb
 C_ROTATION = 2      # 1 rotation integrated, 0 frozen angles
 C_LEFT_WALL = 3     # 1 left end wall present
 C_RIGHT_END = 4     # RIGHT_* code
@@ -110,6 +112,7 @@ N_CFG = 7
 
 NORMAL_LINEAR, NORMAL_HERTZ = 0, 1
 FRICTION_COULOMB, FRICTION_CUNDALL_STRACK = 0, 1
+FRICTION_COULOMB_EXPLICIT = 2   # kernel-only: the explicit regularised Coulomb law (reference)
 RIGHT_WALL, RIGHT_OPEN, RIGHT_PERIODIC, RIGHT_RECIRCULATE = 0, 1, 2, 3
 
 # ---- drive schedule: a smooth ramp from (A0, F0, B0) to (A1, F1, B1) ----

@@ -21,6 +21,10 @@ One step (dt from ``prm[K_DT]``):
   4. new forces at the new positions with the half-step velocities;
   5. second half kick; work done by the vessel into the energy ledger;
   6. every ``cfg[C_GUARD_EVERY]`` steps and at the end of the call: energy balance check.
+Caching: numba keys a cached function on its own source file only, and the
+compiled ``advance_world`` embeds ``compute_forces`` and the force laws; a
+change to another kernel file needs a change here too (or a cleared cache).
+
 A failure (non-finite or runaway state, excessive overlap, energy created
 without a source) stops the call with ``istate[I_ERR]`` set; the Python layer
 turns it into ``SimulationUnstable``.
