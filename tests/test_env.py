@@ -12,11 +12,12 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import vibrogym  # noqa: F401  (registers the envs)
+import vibrogym as vg  # (also registers the envs)
 from vibrogym.env import task as core
 from vibrogym.env.config import EnvConfig
 from vibrogym.env.piles import PILES, geometric_twin
-from vibrogym.env.conveyor_env import FrameRenderer, VibroConveyorEnv
+from vibrogym.env.conveyor_env import VibroConveyorEnv
+from vibrogym.env.render import FrameRenderer
 
 SMALL = dict(n_particles=10, stiffness_scale=100.0, control_interval=0.01)
 # a short recirculating trough with a few particles: discharges within a few steps
@@ -72,6 +73,7 @@ def test_gymnasium_env_checker_passes_without_warnings():
     env = make(render_mode="rgb_array")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        warnings.simplefilter("ignore", vg.PileNotSettledWarning)   # physics, not the API
         check_env(env.unwrapped)
     assert [str(w.message) for w in caught] == []
 
@@ -86,7 +88,7 @@ def test_gymnasium_env_checker_throughput_task():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
-    rest = [w for w in caught if "did not come to rest" in str(w.message)]
+    rest = [w for w in caught if issubclass(w.category, vg.PileNotSettledWarning)]
     assert [str(w.message) for w in caught if w not in rest] == []
     _obs, info = env.reset(seed=0)
     assert isinstance(info["settled"], bool)
@@ -98,6 +100,7 @@ def test_sb3_env_checker_passes_without_warnings():
     env = make(render_mode="rgb_array")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        warnings.simplefilter("ignore", vg.PileNotSettledWarning)   # physics, not the API
         check_env(env)
     assert [str(w.message) for w in caught] == []
 

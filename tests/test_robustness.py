@@ -43,7 +43,7 @@ def test_settle_removes_its_gate_on_an_exception():
 
 def test_a_pile_that_does_not_rest_in_time_is_reported():
     sim = vg.Simulation(tiny(n_particles=12, trough_length=0.1, fill_width=0.04), settle=False)
-    with pytest.warns(RuntimeWarning, match="did not come to rest"):
+    with pytest.warns(vg.PileNotSettledWarning, match="did not come to rest"):
         sim.settle(max_time=0.005)
     assert sim.settled is False
     sim.settle()
@@ -80,7 +80,7 @@ def test_every_physical_parameter_has_a_case():
 @pytest.mark.parametrize("name", PHYSICAL_PARAMS)
 def test_every_reset_option_works_on_the_single_env(env_id, name):
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)     # unrested piles are reported
+        warnings.simplefilter("ignore", vg.PileNotSettledWarning)     # unrested piles are reported
         env = gym.make(env_id, **SMALL[env_id])
         _obs, info = env.reset(seed=0, options={name: OPTIONS[name]})
         assert info[name] == pytest.approx(OPTIONS[name])
@@ -93,7 +93,7 @@ def test_every_reset_option_works_on_the_single_env(env_id, name):
 def test_every_randomised_field_works_single_and_vector(env_id, name):
     lo, hi = RANDOM[name]
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("ignore", vg.PileNotSettledWarning)
         env = gym.make(env_id, randomize={name: RANDOM[name]}, **SMALL[env_id])
         _obs, info = env.reset(seed=1)
         assert lo <= info[name] <= hi

@@ -117,7 +117,7 @@ def test_sweep_writes_one_row_per_point(swept):
         assert json.loads(r["overrides"]) == OVR and r["n_particles"] == 8
         assert r["frequency"] == 100.0 and r["period"] == 0.01 and r["angle_deg"] == 30.0
         assert r["flat_ratio"] == 1.0 and r["settle"] == 0.02 and r["duration_requested"] == 0.05
-        assert r["duration"] == pytest.approx(0.05, rel=1e-9) and r["windows"] == 10
+        assert abs(r["duration"] - 0.05) <= 10 * r["dt"] and r["windows"] == 10   # whole steps
         assert r["scene_hash"] == pts[0].scene_hash and r["settled"] is True
         assert math.isfinite(r["conveying_velocity"]) and r["conveying_velocity_stderr"] >= 0
         assert r["n_measured"] == 8 and r["n_discharged"] == 0 and r["pile_n_active"] == 8

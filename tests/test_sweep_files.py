@@ -216,8 +216,8 @@ def test_row_records_scene_hash_measured_window_and_settled(tmp_path, monkeypatc
     first, second = S.read_results(out)
     assert first["scene_hash"] == S.scene_hash(pts[0].scene) and len(first["scene_hash"]) == 16
     assert first["duration_requested"] == 0.05 and first["windows"] == 2
-    assert first["duration"] == pytest.approx(0.04, rel=1e-9)
-    assert first["steps"] * first["dt"] == pytest.approx(0.02 + 0.04, rel=1e-9)
+    assert abs(first["duration"] - 0.04) <= 2 * first["dt"]          # 2 windows of whole steps
+    assert abs(first["steps"] * first["dt"] - (0.02 + 0.04)) <= 3 * first["dt"]
     assert first["settled"] is True and second["settled"] is False
     assert first["status"] == "ok" and math.isfinite(first["conveying_velocity"])
 

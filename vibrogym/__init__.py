@@ -8,11 +8,11 @@ Public API (see DESIGN.md, "Public contract")::
     sim.set_drive(amplitude=1e-4, frequency=100.0, angle_deg=30.0)
     res = sim.measure(2.0)
 """
-from .errors import SimulationUnstable
+from .errors import PileNotSettledWarning, SimulationUnstable
 from .scene import Scene, available_scenes, load_scene
 from .simulation import MeasureResult, PileStats, Simulation
 
 __all__ = ["Scene", "load_scene", "available_scenes", "Simulation", "MeasureResult", "PileStats",
-           "SimulationUnstable"]
+           "SimulationUnstable", "PileNotSettledWarning"]
 __version__ = "0.1.0"
 from .env import registration as _registration  # noqa: F401,E402  (registers the Gymnasium envs)

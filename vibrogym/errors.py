@@ -9,7 +9,7 @@ reported with the built-in :class:`ValueError` before any simulation starts.
 
 from __future__ import annotations
 
-__all__ = ["SimulationUnstable"]
+__all__ = ["SimulationUnstable", "PileNotSettledWarning"]
 
 
 def _fmt_s(value: float | None) -> str:
@@ -60,3 +60,13 @@ class SimulationUnstable(RuntimeError):
 
 def _rebuild(message: str, kwargs: dict) -> SimulationUnstable:
     return SimulationUnstable(message, **kwargs)
+
+
+class PileNotSettledWarning(RuntimeWarning):
+    """A pile did not come to rest within its scene's ``settle_time_max``.
+
+    Issued by :meth:`vibrogym.Simulation.settle`, which also sets ``Simulation.settled``
+    to False (the envs report it as ``info["settled"]``).  Disks on a periodic floor, for
+    example, have no rolling resistance and may keep creeping; filter this category to
+    silence it: ``warnings.simplefilter("ignore", vibrogym.PileNotSettledWarning)``.
+    """

@@ -25,7 +25,7 @@ from .dem import layout as L
 from .drive_rules import DEFAULT_RAMP_TIME, MIN_STEPS_PER_PERIOD, check_angle_deg
 from .dem.drive import drive_phase, drive_values, vessel_kinematics
 from .dem.stepper import advance_world, mechanical_energy
-from .errors import SimulationUnstable
+from .errors import PileNotSettledWarning, SimulationUnstable
 from .measurement import conveying_velocity, snapshot
 from .scene import Scene
 from .world import OVERLAP_LIMIT, World
@@ -310,7 +310,7 @@ class Simulation:
         "At rest" means an rms particle speed (including omega*r) below
         ``REST_SPEED`` = 2 mm/s, checked every ``check_every`` seconds, within
         ``max_time`` (default ``scene.settle_time_max``).  :attr:`settled` says whether
-        it was reached; if not, a ``RuntimeWarning`` says so.  A scene that cannot come
+        it was reached; if not, a :class:`PileNotSettledWarning` says so.  A scene that cannot come
         to rest at all (a trough steeper than the wall friction angle with nothing
         holding the pile at its downhill end) raises ``ValueError`` before anything runs.
 
@@ -344,7 +344,7 @@ class Simulation:
         if not self.settled:
             warnings.warn(f"scene '{sc.name}' (seed {self.seed}): the pile did not come to rest "
                           f"within {max_time:g} s (rms speed {self.rms_speed():.3g} m/s >= "
-                          f"{REST_SPEED:g} m/s); Simulation.settled is False", RuntimeWarning,
+                          f"{REST_SPEED:g} m/s); Simulation.settled is False", PileNotSettledWarning,
                           stacklevel=2)
         return self.time - start
 
