@@ -29,3 +29,16 @@ def test_quick_frontier_and_stability_map(tmp_path):
     assert all(r["converged"] == 1.0 for r in st["solver"])
     md = (tmp_path / "speed_accuracy.md").read_text()
     assert "<!-- frontier:begin -->" in md and "Reference V_m" in md
+
+
+def test_quick_box_frontier_writes_its_table_and_chart(tmp_path):
+    """Smoke run of benchmarks/box_frontier.py: every setting's cell is analysed against the
+    reference and the box rule names a setting or says none qualifies yet."""
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "box_frontier.py"),
+                          "--quick", "--out", str(tmp_path), "--no-progress"],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "Box rule:" in out.stdout and "| dt x8 |" in out.stdout
+    data = json.loads((tmp_path / "box_frontier.json").read_text())
+    assert data["paper"]["resolved"] == 1 and data["dt x8"]["cells"][0]["n"] == 2
+    assert (tmp_path / "box_frontier.png").stat().st_size > 1000
