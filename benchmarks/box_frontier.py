@@ -34,6 +34,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from frontier import mean_se                                          # noqa: E402
 
 from vibrogym.studies.docs_blocks import replace_block               # noqa: E402
 from vibrogym.studies.sweep import make_grid, read_results, row_key, run_sweep  # noqa: E402
@@ -115,13 +118,6 @@ def collect(rows, where):
     return out
 
 
-def _mean_se(x):
-    x = np.asarray(x, float)
-    if len(x) < 2:
-        return (float(x.mean()) if len(x) else math.nan), math.nan
-    return float(x.mean()), float(x.std(ddof=1) / math.sqrt(len(x)))
-
-
 def analyse(data):
     """Per setting: per-cell errors and flags, worst cell, cost and speed-up over paper."""
     ref = data.get(REFERENCE, {})
@@ -132,8 +128,8 @@ def analyse(data):
         for cell, c in sorted(cells.items()):
             if cell not in ref or len(ref[cell]["v"]) < 2 or len(c["v"]) < 2:
                 continue
-            vr, ser = _mean_se(ref[cell]["v"])
-            v, se = _mean_se(c["v"])
+            vr, ser = mean_se(ref[cell]["v"])
+            v, se = mean_se(c["v"])
             err, err_se = v - vr, math.hypot(se, ser)
             small = abs(vr) < SMALL_V
             if small:

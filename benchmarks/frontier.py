@@ -177,7 +177,8 @@ def collect(rows, where):
     return out
 
 
-def _mean_se(x):
+def mean_se(x):
+    """(mean, standard error of the mean) of the samples x (nan where undefined)."""
     x = np.asarray(x, float)
     if len(x) == 0:
         return math.nan, math.nan
@@ -210,8 +211,8 @@ def analyse(data):
     ref = data[REFERENCE]
     ref_tab = {}
     for key, c in ref.items():
-        v, se = _mean_se(c["v"])
-        s, sse = _mean_se(c["spread"])
+        v, se = mean_se(c["v"])
+        s, sse = mean_se(c["spread"])
         ref_tab[key] = dict(v=v, se=se, rel_se=se / abs(v) if v else math.nan, n=len(c["v"]),
                             spread=s, spread_se=sse)
     ref_cell = {key: _cell_cost(c) for key, c in ref.items()}
@@ -233,8 +234,8 @@ def analyse(data):
             unstable += c["unstable"]
             if key not in ref_tab or not c["v"]:
                 continue
-            v, se = _mean_se(c["v"])
-            s, _ = _mean_se(c["spread"])
+            v, se = mean_se(c["v"])
+            s, _ = mean_se(c["spread"])
             r = ref_tab[key]
             errs[key] = (v - r["v"]) / r["v"]
             se = 0.0 if math.isnan(se) else se
