@@ -8,7 +8,7 @@ Observable: V_m of the env's scene (``periodic``: 40 paper particles on a 10-dia
 periodic segment) over the env's action box -- amplitudes :data:`AMPLITUDES` x
 frequencies :data:`FREQUENCIES` (the corners and the middle of the default
 ``amplitude_range`` / ``frequency_range``) -- at drive angles :data:`ANGLES` for the flat
-ratios :data:`FLAT_RATIOS`; 0.5 s settle-in + 1.5 s window, :data:`SEEDS` pile seeds per
+ratios :data:`FLAT_RATIOS`; 0.3 s settle-in + 1.0 s window, :data:`SEEDS` pile seeds per
 cell and setting.  Each candidate setting (:data:`SETTINGS`) is compared cell by cell with
 the ``paper`` reference.
 
@@ -46,8 +46,8 @@ AMPLITUDES = (5e-5, 1.5e-4, 3e-4)          # m: low, middle, top of the env's ra
 FREQUENCIES = (40.0, 80.0, 120.0)          # Hz: the env's range
 ANGLES = (15.0, 30.0, 45.0, 60.0)          # deg
 FLAT_RATIOS = (1.0, 0.81, 0.64)
-SEEDS = 6
-SETTLE, DURATION = 0.5, 1.5                # s
+SEEDS = 4                                  # first pass; --seeds adds more to every cell
+SETTLE, DURATION = 0.3, 1.0                # s
 REL_LIMIT, ABS_LIMIT, SMALL_V = 0.05, 1e-3, 1e-2   # 5 %; 1 mm/s where V_m < 10 mm/s
 G = 9.81
 
@@ -70,7 +70,6 @@ SETTINGS = (
     Setting("paper"),
     Setting("dt x4", dict(dt_fraction=0.2)),
     Setting("dt x8", dict(dt_fraction=0.4)),
-    Setting("dt x10", dict(dt_fraction=0.5)),        # the largest dt_fraction a scene takes
     Setting("old fast: k/10, gt/4, dt x4", _soft(10.0, tangential_damping=2.5e3,
                                                    dt_fraction=0.2)),
 )

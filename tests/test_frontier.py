@@ -38,7 +38,7 @@ def test_quick_box_frontier_writes_its_table_and_chart(tmp_path):
                           "--quick", "--out", str(tmp_path), "--no-progress"],
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert "Box rule:" in out.stdout and "| dt x8 |" in out.stdout
+    assert "Box rule:" in out.stdout and "| dt x8 |" in out.stdout and "| dt x4 |" in out.stdout
     data = json.loads((tmp_path / "box_frontier.json").read_text())
     assert data["paper"]["resolved"] == 1 and data["dt x8"]["cells"][0]["n"] == 2
     assert (tmp_path / "box_frontier.png").stat().st_size > 1000
