@@ -365,3 +365,24 @@ def test_renderer_draws_an_ellipse_with_its_orientation():
         w, h = np.ptp(cols) + 1, np.ptp(rows) + 1
         assert (w > 1.8 * h) if wide else (h > 1.8 * w)
         assert w * h > 0 and max(w, h) == pytest.approx(2 * sc.major_radius * ren.scale, abs=2)
+
+
+def test_action_rate_limit_and_action_change_cost():
+    """Issue 14.5: each entry moves at most the rate limit per step from the last applied
+    action (the episode starts at (-1, -1)); the change cost is -w sum((du/2)^2)/2."""
+    env = make(action_rate_limit=0.5, action_change_weight=2.0)
+    env.reset(seed=0)
+    _o, r, _t, _tr, info = env.step(np.array([1.0, 1.0], dtype=np.float32))
+    assert info["rate_limited"]
+    assert np.allclose(env.unwrapped.last_action, [-0.5, -0.5])
+    assert info["action_change"] == pytest.approx(0.5 * 2 * 0.25 ** 2)
+    assert info["reward_action_change"] == pytest.approx(-2.0 * info["action_change"])
+    assert r == pytest.approx(info["reward_tracking"] + info["reward_effort"]
+                              + info["reward_action_change"])
+    _o, _r, _t, _tr, info = env.step(np.array([-0.4, -0.5], dtype=np.float32))
+    assert not info["rate_limited"] and np.allclose(env.unwrapped.last_action, [-0.4, -0.5])
+    with pytest.raises(ValueError, match="action_rate_limit"):
+        make(action_rate_limit=0.0)
+    plain = make()
+    plain.reset(seed=0)
+    assert plain.step(np.array([1.0, 1.0], dtype=np.float32))[4]["reward_action_change"] == 0.0

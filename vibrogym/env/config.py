@@ -45,6 +45,8 @@ class EnvConfig:
     velocity_scale: float = 0.2                 # m/s, observation scale of velocities
     throughput_scale: float | None = None       # kg/s, None = fill mass * velocity_scale / length
     effort_weight: float = 0.1
+    action_rate_limit: float | None = None      # max change of each action entry per step
+    action_change_weight: float = 0.0           # reward weight of the action-change cost
 
     def __post_init__(self):
         s = object.__setattr__
@@ -85,6 +87,13 @@ class EnvConfig:
                                             lambda v: v > 0, none_ok=True))
         s(self, "effort_weight", V.number("effort_weight", self.effort_weight,
                                          "a finite number >= 0", lambda v: v >= 0))
+        s(self, "action_rate_limit", V.number(
+            "action_rate_limit", self.action_rate_limit,
+            "None or a finite number in (0, 2] (action units per step)",
+            lambda v: 0 < v <= 2, none_ok=True))
+        s(self, "action_change_weight", V.number("action_change_weight",
+                                                 self.action_change_weight,
+                                                 "a finite number >= 0", lambda v: v >= 0))
 
     def check_setpoint(self, name: str, value) -> float:
         """A setpoint (m/s) within ``setpoint_range``, the env's documented range."""

@@ -98,8 +98,18 @@ class VibroConveyorEnv(gym.Env):
     0.05 m/s, effort_weight 0.1), with the setpoint the agent observed when
     choosing the action.  Throughput task:
     ``r = Q / Q_s - effort_weight E`` with Q the discharged mass per second of
-    the interval.  The terms are in ``info`` as ``reward_tracking`` or
-    ``reward_throughput``, and ``reward_effort``.
+    the interval.  Both add the action-change cost ``- action_change_weight C`` with
+    ``C = sum((du / 2)^2) / 2`` in [0, 1], du the change of the applied action from the
+    previous step (0 by default: ``action_change_weight`` = 0).  The terms are in
+    ``info`` as ``reward_tracking`` or ``reward_throughput``, ``reward_effort`` and
+    ``reward_action_change``.
+
+    ## Actuator
+
+    ``action_rate_limit`` r (None = off): each action entry moves at most r (in action
+    units) per step from the previously applied action (the episode starts from
+    (-1, -1), the lowest drive); ``info["rate_limited"]`` says when it cut, and
+    ``info["action_change"]`` is C.  The drive limits apply after it.
 
     ## Starting State
 
@@ -155,7 +165,8 @@ class VibroConveyorEnv(gym.Env):
     * Task: ``setpoint``, ``setpoint_schedule``, ``setpoint_step``,
       ``setpoint_step_time``, ``setpoint_range``, ``setpoint_switch_time``,
       ``setpoint_scale``, ``velocity_scale``, ``throughput_scale``,
-      ``effort_weight`` (see above).
+      ``effort_weight`` (see above); ``action_rate_limit``, ``action_change_weight``
+      (see Actuator and Rewards).
     * ``pile_cache_size`` (4): settled piles per configuration;
       ``render_size`` ((640, 320)): (width, height) of rendered frames.
 
@@ -224,6 +235,7 @@ class VibroConveyorEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=1.0 / self.cfg.control_interval)
         self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale)
         self.sim: Simulation | None = None
+        self.last_action = core.INITIAL_ACTION.copy()
         self.task = None
 
     # ------------------------------------------------------------ episode
@@ -254,6 +266,7 @@ class VibroConveyorEnv(gym.Env):
         pile.place_into(sim)
         sim.set_drive(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg, ramp_time=0.0)
         self.sim = sim
+        self.last_action = core.INITIAL_ACTION.copy()   # applied action (rate limit, change cost)
         self.pile_index = int(k)
         self._n_steps = max(1, int(round(self.cfg.control_interval / sim.dt)))
         self._mass_out = 0.0
@@ -286,7 +299,7 @@ class VibroConveyorEnv(gym.Env):
         if self.sim is None:
             raise RuntimeError("VibroConveyorEnv.step() called before reset()")
         cfg, sim = self.cfg, self.sim
-        cmd = core.map_action(action, cfg)
+        cmd = core.map_action(action, cfg, self.last_action)
         setpoint = None if self.task is None else self.task.value
         before = snapshot(sim)
         sim.set_drive(cmd.amplitude, cmd.frequency, cfg.angle_deg,
@@ -296,6 +309,7 @@ class VibroConveyorEnv(gym.Env):
     def finish_step(self, pending):
         """Second half of ``step``: measure the interval, reward and observe."""
         cmd, setpoint, before = pending
+        self.last_action = cmd.action
         cfg, sim = self.cfg, self.sim
         after = snapshot(sim)
         v_m, thr = core.interval_rates(before, after, sim.scene.particle_mass)
@@ -314,6 +328,7 @@ class VibroConveyorEnv(gym.Env):
                 "amplitude_requested": cmd.amplitude_requested,
                 "acceleration": cmd.amplitude * (2.0 * math.pi * cmd.frequency) ** 2,
                 "action_clipped": cmd.action_clipped, "drive_limited": cmd.drive_limited,
+                "rate_limited": cmd.rate_limited, "action_change": cmd.action_change,
                 "effort": core.effort(cmd.amplitude, cmd.frequency, cfg), "n_active": n_active,
                 **terms}
         if setpoint is not None:

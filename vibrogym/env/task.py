@@ -22,7 +22,7 @@ SI units throughout (m, s, kg, Hz).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -55,14 +55,23 @@ class DriveCommand:
     amplitude_requested: float   # m, from the (clipped) action before the drive limits
     action_clipped: bool         # the action had entries outside [-1, 1]
     drive_limited: bool          # the amplitude was scaled down by a drive limit
+    action: np.ndarray = field(default_factory=lambda: np.full(2, -1.0))  # applied, in [-1, 1]
+    rate_limited: bool = False   # the change from the previous action was cut to the rate limit
+    action_change: float = 0.0   # sum((du / 2)^2) / 2 in [0, 1]: the size of the change
 
 
-def map_action(action, cfg: EnvConfig) -> DriveCommand:
+# the applied action before the first step of an episode: the lowest drive of the box
+INITIAL_ACTION = np.array([-1.0, -1.0])
+
+
+def map_action(action, cfg: EnvConfig, previous=None) -> DriveCommand:
     """Map an action in [-1, 1]^2 linearly to (amplitude, frequency); see ``VibroConveyorEnv``.
 
     Entries outside [-1, 1] are clipped (``action_clipped``); a non-finite, boolean or
-    complex entry or a wrong shape raises ``ValueError``.  ``max_acceleration`` (on a*(2 pi f)^2) and
-    ``max_stroke`` (on 2a) scale the amplitude down (``drive_limited``).
+    complex entry or a wrong shape raises ``ValueError``.  With ``action_rate_limit`` r,
+    each entry moves at most r from ``previous`` (the last applied action, default
+    :data:`INITIAL_ACTION`) per step (``rate_limited``).  ``max_acceleration`` (on
+    a*(2 pi f)^2) and ``max_stroke`` (on 2a) scale the amplitude down (``drive_limited``).
     """
     raw = np.asarray(action)
     if raw.dtype.kind not in "iuf":
@@ -74,12 +83,20 @@ def map_action(action, cfg: EnvConfig) -> DriveCommand:
         raise ValueError(f"action = {u.tolist()!r} is invalid: entries must be finite")
     clipped = bool(np.any(np.abs(u) > 1.0))
     u = np.clip(u, -1.0, 1.0)
+    prev = INITIAL_ACTION if previous is None else np.asarray(previous, dtype=np.float64)
+    rate_limited = False
+    if cfg.action_rate_limit is not None:
+        step = np.clip(u - prev, -cfg.action_rate_limit, cfg.action_rate_limit)
+        rate_limited = bool(np.any(np.abs(step - (u - prev)) > 1e-12))
+        u = prev + step
+    change = float(0.5 * np.sum((0.5 * (u - prev)) ** 2))
     (a_lo, a_hi), (f_lo, f_hi) = cfg.amplitude_range, cfg.frequency_range
     a = a_lo + 0.5 * (u[0] + 1.0) * (a_hi - a_lo)
     f = f_lo + 0.5 * (u[1] + 1.0) * (f_hi - f_lo)
     a_req = a
     a = limit_amplitude(a, f, cfg.max_acceleration, cfg.max_stroke)
-    return DriveCommand(float(a), float(f), float(a_req), clipped, bool(a < a_req))
+    return DriveCommand(float(a), float(f), float(a_req), clipped, bool(a < a_req), u.copy(),
+                        rate_limited, change)
 
 
 def effort(amplitude: float, frequency: float, cfg: EnvConfig) -> float:
@@ -215,7 +232,8 @@ def reward(cfg: EnvConfig, scales: ObsScales, v_m: float, throughput: float,
         main = {"reward_tracking": -abs(v_m - setpoint) / cfg.setpoint_scale}
     else:
         main = {"reward_throughput": throughput / scales.throughput}
-    terms = dict(main, reward_effort=pen)
+    terms = dict(main, reward_effort=pen,
+                 reward_action_change=-cfg.action_change_weight * command.action_change)
     return float(sum(terms.values())), terms
 
 
