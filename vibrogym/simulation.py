@@ -28,6 +28,7 @@ from .dem.stepper import advance_world, mechanical_energy
 from .errors import PileNotSettledWarning, SimulationUnstable
 from .measurement import conveying_velocity, snapshot
 from .scene import Scene
+from .placement import check_can_rest, check_overlaps, check_walls
 from .world import OVERLAP_LIMIT, World
 from . import validation as V
 
@@ -246,53 +247,9 @@ class Simulation:
         self.world.reset_history()
         self._dead = None
         self.world.istate[L.I_ERR] = 0
-        self._check_walls(pos, ang)
-        self._check_overlaps()
+        check_walls(self, pos, ang)
+        check_overlaps(self)
         self.reset_energy_ledger()
-
-    def _check_walls(self, pos: np.ndarray, ang: np.ndarray) -> None:
-        """``ValueError`` for a placed particle below the floor or into a wall."""
-        sc = self.scene
-        X, Y, _vx, _vy = self.vessel
-        r, b = sc.major_radius, sc.minor_radius
-        c, s = np.cos(ang), np.sin(ang)
-        half_h = np.sqrt((r * s) ** 2 + (b * c) ** 2)     # support distances along y and x
-        half_w = np.sqrt((r * c) ** 2 + (b * s) ** 2)
-        limit = OVERLAP_LIMIT * b
-        where = {"the floor": (Y + half_h) - pos[:, 1]}
-        if not sc.is_periodic and sc.left_wall:
-            where["the left wall"] = (X + half_w) - pos[:, 0]
-        if not sc.is_periodic and sc.right_end == "wall":
-            where["the right wall"] = pos[:, 0] + half_w - (X + sc.trough_length)
-        below = np.flatnonzero(pos[:, 1] < Y)
-        if below.size:
-            i = int(below[0])
-            V.invalid(f"positions[{i}]", tuple(pos[i]), f"above the floor (y > {Y:.3g} m): "
-                      f"particle {i}'s centre is below it")
-        for name, depth in where.items():
-            bad = np.flatnonzero(depth > limit)
-            if bad.size:
-                i = int(bad[0])
-                V.invalid(f"positions[{i}]", tuple(pos[i]),
-                          f"clear of {name}: particle {i} overlaps it by {depth[i]:.3g} m, more "
-                          f"than {OVERLAP_LIMIT:.0%} of its minor semi-axis ({limit:.3g} m)")
-
-    def _check_overlaps(self) -> None:
-        """``ValueError`` when two placed particles overlap beyond ``OVERLAP_LIMIT``."""
-        w = self.world
-        while True:       # forces of the placed state: the kernel flags excessive overlaps
-            advance_world(0, *w.kernel_args())
-            if w.istate[L.I_OVERFLOW] == 0:
-                break
-            w.grow_pairs(int(w.istate[L.I_OVERFLOW]))
-        if w.istate[L.I_ERR] == L.ERR_OVERLAP:
-            i, ratio = int(w.istate[L.I_ERR_PARTICLE]), float(w.diag[L.D_ERR_VALUE])
-            w.istate[L.I_ERR] = 0
-            w.reset_history()
-            V.invalid("positions", f"<particle {i} at {tuple(self.positions[i])}>",
-                      f"a state without deep overlaps: particle {i} overlaps another particle "
-                      f"by {ratio:.3g} of the minor semi-axis (at most {OVERLAP_LIMIT:g})")
-        w.istate[L.I_ERR] = 0
 
     @staticmethod
     def _as_array(name, value, shape):
@@ -324,7 +281,7 @@ class Simulation:
             V.number("max_time", max_time, "a finite number > 0 (s)", lambda v: v > 0)
         check_every = V.number("check_every", check_every, "a finite number > 0 (s)",
                                lambda v: v > 0)
-        self._check_can_rest()
+        check_can_rest(self.scene)
         start = self.time
         sc = self.scene
         gated = gate and not sc.is_periodic and sc.fill_width < sc.trough_length
@@ -357,20 +314,6 @@ class Simulation:
         r = self.scene.major_radius
         speed2 = st[L.P_VX, act] ** 2 + st[L.P_VY, act] ** 2 + (st[L.P_W, act] * r) ** 2
         return float(math.sqrt(speed2.mean()))
-
-    def _check_can_rest(self) -> None:
-        """``ValueError`` when the trough is steeper than the wall friction angle and
-        nothing holds the pile at its downhill end (it would slide forever)."""
-        sc = self.scene
-        alpha = sc.trough_angle
-        if abs(math.tan(alpha)) <= sc.friction_pw:
-            return
-        held = (not sc.is_periodic) and (sc.left_wall if alpha > 0 else sc.right_end == "wall")
-        if not held:
-            V.invalid("trough_angle_deg", sc.trough_angle_deg,
-                      f"within the wall friction angle atan(friction_pw) = "
-                      f"{math.degrees(math.atan(sc.friction_pw)):.3g} deg for scene "
-                      f"'{sc.name}' to come to rest (or a wall at its downhill end)")
 
     # ------------------------------------------------------------ drive
     def set_drive(self, amplitude: float, frequency: float, angle_deg: float | None = None,
