@@ -1,0 +1,149 @@
+"""Plant sensors: what a feeder line measures, with the faults real instruments have.
+
+This module owns two things (SI units: m, m/s, kg, s):
+
+* the **measurements** a plant can take of the bed, as pure functions of a
+  :class:`vibrogym.Simulation` (no noise): :func:`laser_height` (a triangulation laser
+  looking down at one point of the trough), :func:`height_profile` (a camera: the bed
+  height in equal bins along the trough), :func:`surface_velocity` (an optical-flow or
+  laser-Doppler sensor: the mean velocity along the trough, relative to the tray, of the
+  particles in the bed's top layer) and :func:`tray_amplitude` (an accelerometer on the
+  tray, read as the drive amplitude);
+* the **instrument** between the true value and the observation: :class:`SensorConfig`
+  (noise, delay, quantisation, dropout) and :class:`Sensor`, which turns one true sample
+  per control interval into what the plant sees: the value ``delay`` seconds ago (whole
+  control intervals), plus Gaussian noise, rounded to the quantum, and on a dropout the
+  last delivered value again with ``valid = False``.  A sensor is deterministic given its
+  numpy Generator.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import validation as V
+
+__all__ = ["SensorConfig", "Sensor", "laser_height", "height_profile", "surface_velocity",
+           "tray_amplitude", "particle_tops"]
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """An instrument's faults, in the unit of the signal it measures.
+
+    noise_std: standard deviation of additive Gaussian noise; delay (s): transport or
+    processing lag, rounded to whole control intervals; quantum: resolution (0 = none);
+    dropout: probability in [0, 1) that a sample is lost (the last value is held and the
+    sample is flagged invalid).
+    """
+    noise_std: float = 0.0
+    delay: float = 0.0
+    quantum: float = 0.0
+    dropout: float = 0.0
+
+    def __post_init__(self):
+        for name in ("noise_std", "delay", "quantum"):
+            V.number(f"SensorConfig.{name}", getattr(self, name), "a finite number >= 0",
+                     lambda v: v >= 0)
+        V.number("SensorConfig.dropout", self.dropout, "a finite number in [0, 1)",
+                 lambda v: 0 <= v < 1)
+
+
+class Sensor:
+    """One instrument sampled once per control interval (see the module docstring)."""
+
+    def __init__(self, config: SensorConfig, interval: float, rng: np.random.Generator):
+        self.config = config
+        interval = V.number("interval", interval, "a finite number > 0 (s)", lambda v: v > 0)
+        self.lag = int(round(config.delay / interval))       # control intervals
+        self.rng = rng
+        self._line: deque = deque(maxlen=self.lag + 1)
+        self.last = 0.0
+
+    def reset(self, value: float) -> float:
+        """Start with the true ``value`` everywhere in the delay line; returns the reading."""
+        self._line.clear()
+        self._line.extend([float(value)] * (self.lag + 1))
+        self.last = self._instrument(float(value))
+        return self.last
+
+    def read(self, value: float) -> tuple[float, bool]:
+        """Push this interval's true ``value``; return (reading, valid)."""
+        self._line.append(float(value))
+        delayed = self._line[0]
+        # draw both numbers every time, so a dropout does not shift later noise
+        lost = self.rng.random() < self.config.dropout
+        noisy = self._instrument(delayed)
+        if lost:
+            return self.last, False
+        self.last = noisy
+        return noisy, True
+
+    def _instrument(self, value: float) -> float:
+        c = self.config
+        out = value + (c.noise_std * float(self.rng.standard_normal()) if c.noise_std else 0.0)
+        if c.quantum > 0:
+            out = c.quantum * math.floor(out / c.quantum + 0.5)
+        return out
+
+
+# ------------------------------------------------------------------ measurements
+def particle_tops(sim) -> tuple[np.ndarray, np.ndarray]:
+    """(x, top height) of the particles in the trough, relative to the tray (m): x from the
+    tray's left end (the period start for a periodic trough), top = highest point above
+    the floor."""
+    X, Y, _vx, _vy = sim.vessel
+    act = sim.active
+    pos, th = sim.positions[act], sim.angles[act]
+    r, b = sim.scene.major_radius, sim.scene.minor_radius
+    half_h = np.sqrt((r * np.sin(th)) ** 2 + (b * np.cos(th)) ** 2)
+    x = pos[:, 0] - (0.0 if sim.scene.is_periodic else X)
+    return x, pos[:, 1] - Y + half_h
+
+
+def laser_height(sim, x: float, spot: float | None = None) -> float:
+    """Bed height (m) under a laser at ``x`` (m from the tray's left end): the highest
+    particle top whose centre lies within ``spot`` / 2 of x (default spot: one particle
+    diameter); 0 over an empty floor."""
+    spot = 2.0 * sim.scene.major_radius if spot is None else spot
+    xs, tops = particle_tops(sim)
+    near = np.abs(xs - x) <= 0.5 * spot
+    if sim.scene.is_periodic:
+        L = sim.scene.trough_length
+        near |= np.abs(np.abs(xs - x) - L) <= 0.5 * spot
+    return float(tops[near].max()) if near.any() else 0.0
+
+
+def height_profile(sim, n_bins: int) -> np.ndarray:
+    """Bed height (m) in ``n_bins`` equal bins along the trough: the highest particle top
+    whose centre falls in the bin (0 for an empty bin)."""
+    n_bins = V.integer("n_bins", n_bins, "an integer >= 1", lambda v: v >= 1)
+    xs, tops = particle_tops(sim)
+    L = sim.scene.trough_length
+    idx = np.clip((xs / L * n_bins).astype(int), 0, n_bins - 1)
+    out = np.zeros(n_bins)
+    inside = (xs >= 0) & (xs <= L)
+    np.maximum.at(out, idx[inside], tops[inside])
+    return out
+
+
+def surface_velocity(sim, depth: float | None = None) -> float:
+    """Mean velocity along the trough (m/s), relative to the tray, of the particles whose
+    top lies within ``depth`` (default one particle diameter) of the bed's highest point;
+    0 with no particle in the trough."""
+    xs, tops = particle_tops(sim)
+    if tops.size == 0:
+        return 0.0
+    depth = 2.0 * sim.scene.major_radius if depth is None else depth
+    top = tops >= tops.max() - depth
+    _X, _Y, vvx, _vvy = sim.vessel
+    return float(np.mean(sim.velocities[sim.active][top, 0]) - vvx)
+
+
+def tray_amplitude(sim) -> float:
+    """The tray's vibration amplitude (m) as an accelerometer on it reports it: the drive's
+    current amplitude (kinematic drive: the vessel follows its command exactly)."""
+    return float(sim.drive[0])
