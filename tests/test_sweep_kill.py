@@ -2,9 +2,10 @@
 with exactly the rows of an uninterrupted run.
 
 ``python -m vibrogym sweep --workers 0`` (in-process, no Dask) on a 16-point grid of the
-soft 40-particle periodic bed (about 0.2 s a point, 3.5 s a run) is started, killed after a
-seeded random delay, and restarted, several times; every kill leaves a stale lock (and maybe
-a partial row), which the next run takes over (and repairs).  The final file must hold each
+soft 40-particle periodic bed (about 0.2 s a point, 3.5 s a run) is started, killed a seeded
+random delay after it wrote a new row (the first time: during start-up), and restarted,
+several times; every kill leaves a stale lock (and maybe a partial row), which the next run
+takes over (and repairs).  The final file must hold each
 grid point exactly once, with the same values as an uninterrupted in-process run except the
 timing and worker columns, under a single header and with no lock left.  About 20-30 s.
 """
@@ -38,13 +39,28 @@ def start(out):
                             text=True)
 
 
+def rows_in(path) -> int:
+    return max(path.read_bytes().count(b"\n") - 1, 0) if path.exists() else 0
+
+
+def wait_for_new_row(path, proc, rows, timeout=120.0):
+    """Until the sweep has written a row beyond ``rows`` (or ended): kill moments are then
+    relative to real progress, not to start-up time, which a cold numba cache or a loaded
+    machine stretches."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None and rows_in(path) <= rows:
+        time.sleep(0.02)
+
+
 def test_sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run(tmp_path):
     rng = random.Random(20261215)
     out = tmp_path / "killed.csv"
     progress = []
-    for _ in range(KILLS):
+    for k in range(KILLS):
         proc = start(out)
-        time.sleep(rng.uniform(0.3, 1.5))
+        if k > 0:     # the first kill may hit the start-up; later ones a sweep under way
+            wait_for_new_row(out, proc, rows_in(out))
+        time.sleep(rng.uniform(0.05, 0.6))
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=60)
         data = out.read_bytes() if out.exists() else b""
