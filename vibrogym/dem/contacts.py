@@ -14,6 +14,8 @@ arm, no spin).  The geometry (overlap, normal, contact point) comes from
 and the candidate pairs of the neighbour list and sums into ``P_FX``,
 ``P_FY``, ``P_TQ``, with the overlap guard and the solver statistics.
 """
+import math
+
 import numba as nb
 
 from .forces import implicit_coulomb_force, normal_force, radius_of_curvature, tangential_force
@@ -23,7 +25,8 @@ from .layout import *  # noqa: F401,F403  (row and index names)
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, vjy, wj,
-                  m_eff, k, zeta, mu, k_t, rho_i, rho_j, xi, dt_spring, sm_i, si_i, sm_j, si_j):
+                  m_eff, k, zeta, c_lin, mu, rho_i, rho_j, xi, dt_spring, sm_i, si_i, sm_j, si_j,
+                  q):
     """Force of one contact on body i.
 
     n = (nx, ny) is the unit normal from body i towards body j (or into the wall);
@@ -33,11 +36,12 @@ def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, 
     Cundall-Strack spring (m), or the previous friction force (N) of the implicit
     Coulomb law, whose tangential compliance uses the split inverse masses and
     inertias sm = n_c/m, si = n_c/I of each body (n_c its contact count; si = 0
-    without rotation, sm_j = si_j = 0 for a wall).  Returns (f_x, f_y) on i (N;
+    without rotation, sm_j = si_j = 0 for a wall); q >= 0 instead gives that compliance
+    directly (disks: their arm is r up to half the overlap).  Returns (f_x, f_y) on i (N;
     j gets the opposite), the torque on i about its centre (N m), the updated
-    history xi and the elastic energy (J) stored in the contact.  k, zeta, mu, k_t:
-    the contact's stiffness (N/m), damping ratio, friction coefficient and
-    Cundall-Strack stiffness (N/m); rho: radii of curvature (m, Hertz law); the
+    history xi and the elastic energy (J) stored in the contact.  k, zeta, c_lin, mu:
+    the contact's stiffness (N/m), damping ratio, linear dashpot 2 zeta sqrt(m_eff k)
+    (N s/m) and friction coefficient; rho: radii of curvature (m, Hertz law); the
     rest comes from prm and cfg.  (Under 30 arguments: CPython turns longer
     calls into a *args call, which numba cannot inline.)
     """
@@ -45,6 +49,7 @@ def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, 
     friction_model = cfg[C_FRICTION]
     gamma_t = prm[K_GAMMA_T]
     dt = prm[K_DT]
+    k_t = prm[K_KT_RATIO] * k
     rel_x = (vix - wi * ay) - (vjx - wj * by)
     rel_y = (viy + wi * ax) - (vjy + wj * bx)
     tx = -ny
@@ -52,11 +57,13 @@ def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, 
     rate = rel_x * nx + rel_y * ny
     slip = rel_x * tx + rel_y * ty
     f_n, e_el = normal_force(normal_model, overlap, rate, k, zeta, m_eff, prm[K_LENGTH], rho_i,
-                             rho_j, dt)
+                             rho_j, dt, c_lin)
     if friction_model == FRICTION_COULOMB:
-        l_i = ax * nx + ay * ny      # arm of a tangential force about each centre
-        l_j = bx * nx + by * ny
-        compliance = sm_i + si_i * l_i * l_i + sm_j + si_j * l_j * l_j
+        compliance = q
+        if q < 0.0:
+            l_i = ax * nx + ay * ny      # arm of a tangential force about each centre
+            l_j = bx * nx + by * ny
+            compliance = sm_i + si_i * l_i * l_i + sm_j + si_j * l_j * l_j
         f_t = implicit_coulomb_force(slip, f_n, mu, gamma_t, m_eff, compliance, xi, dt,
                                      dt_spring)
         xi = f_t
@@ -72,11 +79,11 @@ def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, 
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring, sm_i, si_i):
+def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring, sm_i, si_i, q_i):
     """Particle i against the wall line through (px, py) with unit inward normal m.
 
-    The wall moves with (vwx, vwy); sm_i, si_i: split inverse mass and inertia
-    (see ``contact_force``).  Returns force (N), torque (N m), new spring,
+    The wall moves with (vwx, vwy); sm_i, si_i, q_i: split inverse mass and inertia,
+    and a disk's compliance (-1 otherwise; see ``contact_force``).  Returns force (N), torque (N m), new spring,
     power in (W), elastic energy (J) and overlap (m; <= 0 when not touching).
     """
     r = state[P_R, i]
@@ -84,10 +91,18 @@ def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring, sm
     cy = state[P_Y, i]
     if (cx - px) * mx + (cy - py) * my >= r:      # bounding circle clear of the line
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0
-    cos_t = state[P_COS, i]
-    sin_t = state[P_SIN, i]
     b = state[P_B, i]
-    overlap, qx, qy = line_contact(cx, cy, cos_t, sin_t, r, b, px, py, mx, my)
+    cos_t = 1.0
+    sin_t = 0.0
+    if r == b:      # disk: the deepest point is r below the centre, whatever the angle
+        overlap = r - ((cx - px) * mx + (cy - py) * my)
+        half = r - 0.5 * overlap
+        qx = cx - half * mx
+        qy = cy - half * my
+    else:
+        cos_t = state[P_COS, i]
+        sin_t = state[P_SIN, i]
+        overlap, qx, qy = line_contact(cx, cy, cos_t, sin_t, r, b, px, py, mx, my)
     if overlap <= 0.0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, overlap
     # n = -m points from the particle into the wall
@@ -100,8 +115,8 @@ def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring, sm
     fx, fy, tq, xi, e_el = contact_force(
         prm, cfg, nx, ny, overlap, qx - cx, qy - cy,
         state[P_VX, i], state[P_VY, i], state[P_W, i], 0.0, 0.0, vwx, vwy, 0.0,
-        state[P_M, i], k, prm[K_ZETA_PW], prm[K_MU_PW], prm[K_KT_RATIO] * k,
-        rho_p, rho_p, xi, dt_spring, sm_i, si_i, 0.0, 0.0)
+        state[P_M, i], k, prm[K_ZETA_PW], state[P_C_PW, i], prm[K_MU_PW], rho_p, rho_p, xi,
+        dt_spring, sm_i, si_i, 0.0, 0.0, q_i)
     power = fx * vwx + fy * vwy
     return fx, fy, tq, xi, power, e_el, overlap
 
@@ -141,23 +156,27 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         if act[i] == 0.0:
             continue
         m = state[P_M, i]
+        b_i = state[P_B, i]
+        r_i = state[P_R, i]
         sm_i = 0.0
         si_i = 0.0
+        q_i = -1.0
         if split:
             # split inverse mass and inertia with the contact count of the last
             # evaluation, refreshed only when the count changes (it seldom does)
             n_c = max(state[P_NCONTACT, i], 1.0)
             if n_c != state[P_NCONTACT_PREV, i]:
                 state[P_NCONTACT_PREV, i] = n_c
-                state[P_SPLIT_M, i] = n_c / m
-                state[P_SPLIT_I, i] = n_c / state[P_I, i] if rotation else 0.0
+                state[P_SPLIT_M, i] = n_c * state[P_INV_M, i]
+                state[P_SPLIT_I, i] = n_c * state[P_INV_I, i] if rotation else 0.0
+                state[P_SPLIT_Q, i] = state[P_SPLIT_M, i] + state[P_SPLIT_I, i] * r_i * r_i
             sm_i = state[P_SPLIT_M, i]
             si_i = state[P_SPLIT_I, i]
+            if r_i == b_i:
+                q_i = state[P_SPLIT_Q, i]
         fx = m * gx
         fy = m * gy
         tq = 0.0
-        b_i = state[P_B, i]
-        r_i = state[P_R, i]
         cx = state[P_X, i]
         touching = 0.0
         for wall in range(3):
@@ -179,7 +198,7 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
                 wx, mx, my, row = ves_x + right_x, -1.0, 0.0, P_XI_RIGHT
             cfx, cfy, ctq, xi, pw, e_el, ovl = wall_contact(
                 state, i, wx, ves_y, mx, my, ves_vx, ves_vy, state[row, i], prm, cfg, dt_spring,
-                sm_i, si_i)
+                sm_i, si_i, q_i)
             state[row, i] = xi
             if ovl > 0.0:
                 touching += 1.0
@@ -202,7 +221,6 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
     tol = prm[K_TOL]
     max_iter = cfg[C_MAX_ITER]
     k = prm[K_K_PP]
-    k_t = prm[K_KT_RATIO] * k
     zeta = prm[K_ZETA_PP]
     mu = prm[K_MU_PP]
     normal_model = cfg[C_NORMAL]
@@ -213,9 +231,26 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
     iter_max = 0
     fallbacks = 0
     unconverged = 0
+    # pairs are sorted by i: the force on i is summed in registers and stored when i changes
+    cur = -1
+    acc_x = 0.0
+    acc_y = 0.0
+    acc_t = 0.0
+    acc_n = 0.0
     for p in range(istate[I_NPAIR]):
         i = pairs[0, p]
         j = pairs[1, p]
+        if i != cur:
+            if cur >= 0:
+                fxs[cur] += acc_x
+                fys[cur] += acc_y
+                tqs[cur] += acc_t
+                state[P_NCONTACT, cur] += acc_n
+            cur = i
+            acc_x = 0.0
+            acc_y = 0.0
+            acc_t = 0.0
+            acc_n = 0.0
         if act[i] == 0.0 or act[j] == 0.0:
             pdata[PD_WARM, p] = 0.0
             pdata[PD_XI, p] = 0.0
@@ -230,20 +265,36 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         r_i = state[P_R, i]
         r_j = state[P_R, j]
         reach = r_i + r_j
-        if dx * dx + dy * dy >= reach * reach:
+        dist2 = dx * dx + dy * dy
+        if dist2 >= reach * reach:
             pdata[PD_WARM, p] = 0.0
             pdata[PD_XI, p] = 0.0
             continue
         b_i = state[P_B, i]
         b_j = state[P_B, j]
-        ci = state[P_COS, i]
-        si = state[P_SIN, i]
-        cj = state[P_COS, j]
-        sj = state[P_SIN, j]
-        overlap, nx, ny, ax, ay, iters, fallback, converged = pair_contact_cs(
-            dx, dy, ci, si, r_i, b_i, cj, sj, r_j, b_j, pdata[PD_NX, p], pdata[PD_NY, p],
-            pdata[PD_WARM, p] != 0.0, tol, max_iter)
-        if iters > 0:
+        ci = 1.0
+        si = 0.0
+        cj = 1.0
+        sj = 0.0
+        disks = r_i == b_i and r_j == b_j
+        if disks:
+            # two disks: exact closed form (no warm start to keep)
+            dist = math.sqrt(dist2)
+            inv = 1.0 / dist
+            nx = dx * inv
+            ny = dy * inv
+            overlap = reach - dist
+            arm = r_i - 0.5 * overlap
+            ax = arm * nx
+            ay = arm * ny
+        else:
+            ci = state[P_COS, i]
+            si = state[P_SIN, i]
+            cj = state[P_COS, j]
+            sj = state[P_SIN, j]
+            overlap, nx, ny, ax, ay, iters, fallback, converged = pair_contact_cs(
+                dx, dy, ci, si, r_i, b_i, cj, sj, r_j, b_j, pdata[PD_NX, p], pdata[PD_NY, p],
+                pdata[PD_WARM, p] != 0.0, tol, max_iter)
             iter_sum += iters
             solves += 1
             if iters > iter_max:
@@ -252,14 +303,14 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
                 fallbacks += 1
             if not converged:
                 unconverged += 1
-        pdata[PD_NX, p] = nx
-        pdata[PD_NY, p] = ny
-        pdata[PD_WARM, p] = 1.0 if converged else 0.0
+            pdata[PD_NX, p] = nx
+            pdata[PD_NY, p] = ny
+            pdata[PD_WARM, p] = 1.0 if converged else 0.0
         if overlap <= 0.0:
             pdata[PD_XI, p] = 0.0
             continue
         contacts += 1
-        state[P_NCONTACT, i] += 1.0
+        acc_n += 1.0
         state[P_NCONTACT, j] += 1.0
         b_min = min(b_i, b_j)
         if overlap > max_ratio * b_min:
@@ -273,15 +324,25 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         by = ay - dy
         m_i = state[P_M, i]
         m_j = state[P_M, j]
+        if m_i == m_j:
+            m_eff = 0.5 * m_i
+            c_lin = state[P_C_PP, i]
+        else:
+            m_eff = m_i * m_j / (m_i + m_j)
+            c_lin = 2.0 * zeta * math.sqrt(m_eff * k)
         sm_i = 0.0
         si_i = 0.0
         sm_j = 0.0
         si_j = 0.0
+        q = -1.0
         if split:
-            sm_i = state[P_SPLIT_M, i]
-            si_i = state[P_SPLIT_I, i]
-            sm_j = state[P_SPLIT_M, j]
-            si_j = state[P_SPLIT_I, j]
+            if disks:
+                q = state[P_SPLIT_Q, i] + state[P_SPLIT_Q, j]
+            else:
+                sm_i = state[P_SPLIT_M, i]
+                si_i = state[P_SPLIT_I, i]
+                sm_j = state[P_SPLIT_M, j]
+                si_j = state[P_SPLIT_I, j]
         if normal_model == NORMAL_LINEAR:
             rho_i = 1.0
             rho_j = 1.0
@@ -291,16 +352,22 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         fx, fy, tq_i, xi, e_el = contact_force(
             prm, cfg, nx, ny, overlap, ax, ay,
             state[P_VX, i], state[P_VY, i], state[P_W, i], bx, by,
-            state[P_VX, j], state[P_VY, j], state[P_W, j], m_i * m_j / (m_i + m_j),
-            k, zeta, mu, k_t, rho_i, rho_j, pdata[PD_XI, p], dt_spring, sm_i, si_i, sm_j, si_j)
+            state[P_VX, j], state[P_VY, j], state[P_W, j], m_eff,
+            k, zeta, c_lin, mu, rho_i, rho_j, pdata[PD_XI, p], dt_spring, sm_i, si_i, sm_j, si_j,
+            q)
         pdata[PD_XI, p] = xi
         elastic += e_el
-        fxs[i] += fx
-        fys[i] += fy
-        tqs[i] += tq_i
+        acc_x += fx
+        acc_y += fy
+        acc_t += tq_i
         fxs[j] -= fx
         fys[j] -= fy
         tqs[j] -= bx * fy - by * fx
+    if cur >= 0:
+        fxs[cur] += acc_x
+        fys[cur] += acc_y
+        tqs[cur] += acc_t
+        state[P_NCONTACT, cur] += acc_n
     istate[I_NCONTACT] = contacts
     diag[D_CONTACT_SUM] += contacts
     diag[D_MAX_OVERLAP] = max_ratio

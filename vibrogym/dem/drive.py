@@ -73,3 +73,29 @@ def vessel_kinematics(t, drive):
     vel_x = amp_rate * cb * sp - amp * sb * beta_rate * sp + amp * cb * cp * omega
     vel_y = amp_rate * sb * sp + amp * cb * beta_rate * sp + amp * sb * cp * omega
     return disp_x, disp_y, vel_x, vel_y
+
+
+@nb.njit(cache=True, error_model="numpy")
+def ramp_done(t, drive):
+    """True when the drive's ramp is over at time t (then it stays over)."""
+    return drive[DR_TRAMP] <= 0.0 or t - drive[DR_T0] >= drive[DR_TRAMP]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def steady_constants(drive):
+    """Amplitude (m), angular frequency (rad/s), cos and sin of the drive angle after the
+    ramp: the factors ``vessel_kinematics`` evaluates at S = 1 (same arithmetic)."""
+    amp = drive[DR_A0] + (drive[DR_A1] - drive[DR_A0]) * 1.0
+    freq = drive[DR_F0] + (drive[DR_F1] - drive[DR_F0]) * 1.0
+    beta = drive[DR_B0] + (drive[DR_B1] - drive[DR_B0]) * 1.0
+    return amp, TWO_PI * freq, math.cos(beta), math.sin(beta)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def steady_vessel_kinematics(t, drive, amp, omega, cb, sb):
+    """``vessel_kinematics`` after the ramp, with ``steady_constants`` hoisted (two trig
+    calls per step instead of four; identical results)."""
+    phase = drive_phase(t, drive)
+    sp = math.sin(phase)
+    cp = math.cos(phase)
+    return amp * cb * sp, amp * sb * sp, amp * cb * cp * omega, amp * sb * cp * omega

@@ -63,8 +63,11 @@ def hertz_line_force(overlap, length, modulus, rho_1, rho_2):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def normal_force(model, overlap, rate, stiffness, zeta, m_eff, length, rho_1, rho_2, dt):
+def normal_force(model, overlap, rate, stiffness, zeta, m_eff, length, rho_1, rho_2, dt, c_lin):
     """Normal force magnitude (N, >= 0) and stored elastic energy (J).
+
+    ``c_lin`` is the linear law's dashpot 2 zeta sqrt(m_eff k) (N s/m), precomputed by
+    the caller; the Hertz law computes its own from the tangent stiffness.
 
     ``rate`` is d(overlap)/dt (m/s), positive while approaching.  The dashpot
     switches on with a jump when a contact opens; its first impulse is
@@ -74,18 +77,15 @@ def normal_force(model, overlap, rate, stiffness, zeta, m_eff, length, rho_1, rh
     """
     if model == NORMAL_LINEAR:
         spring = stiffness * overlap
-        k_loc = stiffness
         energy = 0.5 * stiffness * overlap * overlap
+        damping = c_lin * rate
     else:
         spring, k_loc = hertz_line_force(overlap, length, stiffness / length, rho_1, rho_2)
         energy = 0.5 * spring * overlap  # secant estimate, used only by the guard
-    damping = 2.0 * zeta * math.sqrt(m_eff * k_loc) * rate
+        damping = 2.0 * zeta * math.sqrt(m_eff * k_loc) * rate
     if rate > 0.0 and overlap < 0.5 * rate * dt:
         damping *= 0.5 + overlap / (rate * dt)
-    f_n = spring + damping
-    if f_n < 0.0:
-        f_n = 0.0
-    return f_n, energy
+    return max(spring + damping, 0.0), energy
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -169,11 +169,10 @@ def implicit_coulomb_force(slip, f_n, mu, gamma_t, m_eff, compliance, f_prev, dt
     q (1 - r/2)); a single contact (n = 1) keeps the exact m_t.
     """
     c = gamma_t * m_eff
+    gain = c / (1.0 + c * dt * compliance)   # for a disk independent of the geometry: early
     v_free = slip - dt_prev * compliance * f_prev
-    f_t = -c * v_free / (1.0 + c * dt * compliance)
+    f_t = -gain * v_free
     cap = mu * f_n
-    if f_t > cap:
-        f_t = cap
-    elif f_t < -cap:
-        f_t = -cap
-    return f_t
+    # branch-free clamp: stick/slip flips often, and a mispredicted branch here would
+    # wait for the division
+    return min(max(f_t, -cap), cap)

@@ -68,10 +68,12 @@ def _gap(nx, ny, dx, dy, ci, si, r2_i, b2_i, cj, sj, r2_j, b2_j):
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _slopes(nx, ny, dx, dy, l1i, l2i, l1j, l2j, h_i, h_j, dr_i, dr_j):
     """g'(phi), g''(phi) and h_i', h_j' from the terms of ``_gap`` (dr = r^2 - b^2)."""
-    h1_i = -dr_i * l1i * l2i / h_i
-    h1_j = -dr_j * l1j * l2j / h_j
-    h2_i = (-dr_i * (l1i * l1i - l2i * l2i) - h1_i * h1_i) / h_i
-    h2_j = (-dr_j * (l1j * l1j - l2j * l2j) - h1_j * h1_j) / h_j
+    inv_i = 1.0 / h_i
+    inv_j = 1.0 / h_j
+    h1_i = -dr_i * l1i * l2i * inv_i
+    h1_j = -dr_j * l1j * l2j * inv_j
+    h2_i = (-dr_i * (l1i * l1i - l2i * l2i) - h1_i * h1_i) * inv_i
+    h2_j = (-dr_j * (l1j * l1j - l2j * l2j) - h1_j * h1_j) * inv_j
     g1 = -dx * ny + dy * nx - h1_i - h1_j
     g2 = -(dx * nx + dy * ny) - h2_i - h2_j
     return g1, g2, h1_i, h1_j
@@ -102,6 +104,53 @@ def rotate_unit(nx, ny, angle):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _robust_normal(dx, dy, ci, si, dr_i, r2_i, b2_i, cj, sj, dr_j, r2_j, b2_j, tol, max_iter,
+                   iters):
+    """Robust path of ``ellipse_normal_cs``: sample, bracket, safeguarded Newton on g'(phi)."""
+    dphi = 2.0 * math.pi / N_SAMPLE
+    base = math.atan2(dy, dx)
+    best_g = -1e300
+    best_phi = base
+    for k in range(N_SAMPLE):
+        phi = base + k * dphi
+        g, g1, g2, h_i, h_j, h1_i, h1_j = _separation(math.cos(phi), math.sin(phi), dx, dy, ci, si,
+                                                      dr_i, r2_i, b2_i, cj, sj, dr_j, r2_j, b2_j)
+        if g > best_g:
+            best_g = g
+            best_phi = phi
+    lo = best_phi - dphi
+    hi = best_phi + dphi
+    phi = best_phi
+    converged = False
+    for _ in range(4 * max_iter + 60):
+        g, g1, g2, h_i, h_j, h1_i, h1_j = _separation(math.cos(phi), math.sin(phi), dx, dy, ci, si,
+                                                      dr_i, r2_i, b2_i, cj, sj, dr_j, r2_j, b2_j)
+        iters += 1
+        if g2 < 0.0 and abs(g1 / g2) < tol:
+            phi -= g1 / g2
+            converged = True
+            break
+        if g1 > 0.0:
+            lo = phi
+        else:
+            hi = phi
+        if hi - lo < tol:
+            converged = True
+            break
+        trial = phi - g1 / g2 if g2 < 0.0 else 0.5 * (lo + hi)
+        if trial <= lo or trial >= hi:
+            trial = 0.5 * (lo + hi)
+        phi = trial
+    nx = math.cos(phi)
+    ny = math.sin(phi)
+    if not converged:
+        g, g1, g2, h_i, h_j, h1_i, h1_j = _separation(nx, ny, dx, dy, ci, si, dr_i, r2_i, b2_i,
+                                                      cj, sj, dr_j, r2_j, b2_j)
+    return nx, ny, -g, iters, True, converged, h_i, h_j, h1_i, h1_j
+
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def ellipse_normal_cs(dx, dy, ci, si, r_i, b_i, cj, sj, r_j, b_j, nx0, ny0, warm, tol, max_iter):
     """Common normal of two ellipses, d = c_j - c_i, orientations as (cos, sin).
 
@@ -156,50 +205,12 @@ def ellipse_normal_cs(dx, dy, ci, si, r_i, b_i, cj, sj, r_j, b_j, nx0, ny0, warm
         nx, ny = rotate_unit(nx, ny, step)
         if abs(step) < tol:
             return nx, ny, -g, iters, False, True, h_i, h_j, h1_i, h1_j
-    # ---- robust path: sample, bracket, safeguarded Newton on g'(phi) ----
-    dphi = 2.0 * math.pi / N_SAMPLE
-    base = math.atan2(dy, dx)
-    best_g = -1e300
-    best_phi = base
-    for k in range(N_SAMPLE):
-        phi = base + k * dphi
-        g, g1, g2, h_i, h_j, h1_i, h1_j = _separation(math.cos(phi), math.sin(phi), dx, dy, ci, si,
-                                                      dr_i, r2_i, b2_i, cj, sj, dr_j, r2_j, b2_j)
-        if g > best_g:
-            best_g = g
-            best_phi = phi
-    lo = best_phi - dphi
-    hi = best_phi + dphi
-    phi = best_phi
-    converged = False
-    for _ in range(4 * max_iter + 60):
-        g, g1, g2, h_i, h_j, h1_i, h1_j = _separation(math.cos(phi), math.sin(phi), dx, dy, ci, si,
-                                                      dr_i, r2_i, b2_i, cj, sj, dr_j, r2_j, b2_j)
-        iters += 1
-        if g2 < 0.0 and abs(g1 / g2) < tol:
-            phi -= g1 / g2
-            converged = True
-            break
-        if g1 > 0.0:
-            lo = phi
-        else:
-            hi = phi
-        if hi - lo < tol:
-            converged = True
-            break
-        trial = phi - g1 / g2 if g2 < 0.0 else 0.5 * (lo + hi)
-        if trial <= lo or trial >= hi:
-            trial = 0.5 * (lo + hi)
-        phi = trial
-    nx = math.cos(phi)
-    ny = math.sin(phi)
-    if not converged:
-        g, g1, g2, h_i, h_j, h1_i, h1_j = _separation(nx, ny, dx, dy, ci, si, dr_i, r2_i, b2_i,
-                                                      cj, sj, dr_j, r2_j, b2_j)
-    return nx, ny, -g, iters, True, converged, h_i, h_j, h1_i, h1_j
+    # ---- robust path (a called function: it is rare, and large) ----
+    return _robust_normal(dx, dy, ci, si, dr_i, r2_i, b2_i, cj, sj, dr_j, r2_j, b2_j, tol,
+                          max_iter, iters)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def pair_contact_cs(dx, dy, ci, si, r_i, b_i, cj, sj, r_j, b_j, nx0, ny0, warm, tol, max_iter):
     """Overlap and contact geometry of particles i and j, d = c_j - c_i (m).
 

@@ -36,7 +36,11 @@ P_COS, P_SIN = 23, 24               # cos and sin of P_TH, refreshed after every
 P_NCONTACT = 25                     # contacts (walls + particles) at the last force evaluation
 P_NCONTACT_PREV = 26                # max(1, contacts at the evaluation before): friction's mass splitting
 P_SPLIT_M, P_SPLIT_I = 27, 28       # P_NCONTACT_PREV / m (1/kg), / I (1/(kg m^2); 0 without rotation)
-N_PFIELD = 29
+P_INV_M, P_INV_I = 29, 30           # 1/m (1/kg), 1/I (1/(kg m^2)), refreshed at every stepper call
+P_C_PW, P_C_PP = 31, 32             # linear dashpot 2 zeta sqrt(m_eff k) (N s/m) against a wall and
+                                    # against an equal-mass particle (m_eff = m/2), refreshed likewise
+P_SPLIT_Q = 33                      # P_SPLIT_M + P_SPLIT_I r^2: a disk's split tangential compliance
+N_PFIELD = 34
 
 # ---- per-pair history (rows of ``pdata``) ----
 PD_NX, PD_NY = 0, 1   # common normal of the last solve (unit vector), warm start

@@ -34,7 +34,7 @@ import math
 import numba as nb
 
 from .contacts import compute_forces  # noqa: F401  (public entry point, re-exported)
-from .drive import vessel_kinematics
+from .drive import ramp_done, steady_constants, steady_vessel_kinematics, vessel_kinematics
 from .geometry import rotate_unit
 from .layout import *  # noqa: F401,F403  (row and index names)
 from .neighbors import build_pairs
@@ -166,6 +166,15 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
     istate[I_OVERFLOW] = 0
     if istate[I_ERR] != 0:
         return 0
+    c_pw = 2.0 * prm[K_ZETA_PW]
+    c_pp = 2.0 * prm[K_ZETA_PP]
+    for i in range(n):     # per-particle constants of the kicks and dashpots; split rows refreshed
+        m = state[P_M, i]
+        state[P_INV_M, i] = 1.0 / m
+        state[P_INV_I, i] = 1.0 / state[P_I, i]
+        state[P_C_PW, i] = c_pw * math.sqrt(m * prm[K_K_PW])
+        state[P_C_PP, i] = c_pp * math.sqrt(0.5 * m * prm[K_K_PP])
+        state[P_NCONTACT_PREV, i] = 0.0
     if istate[I_NPAIR] > pairs.shape[1]:     # buffers replaced without their count: rebuild
         istate[I_NPAIR] = 0
         istate[I_FORCE_REBUILD] = 1
@@ -184,6 +193,10 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
         istate[I_FORCES_VALID] = 1
         if istate[I_ERR] != 0:
             return 0
+    # steps until the next energy check (a countdown: no integer division per step)
+    to_guard = guard_every - istate[I_STEP] % guard_every if guard_every > 0 else -1
+    steady = ramp_done(diag[D_TIME], drive)
+    amp, omega, cb, sb = steady_constants(drive)
     for step in range(n_steps):
         if istate[I_FORCE_REBUILD] == 1:
             if not build_pairs(state, pairs, pdata, pairs2, pdata2, cells, istate, skin,
@@ -196,7 +209,7 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
         for i in range(n):
             if act[i] == 0.0:
                 continue
-            inv_m = half / state[P_M, i]
+            inv_m = half * state[P_INV_M, i]
             vx, kx = half_kick(state[P_VX, i], state[P_FX, i], inv_m)
             vy, ky = half_kick(state[P_VY, i], state[P_FY, i], inv_m)
             x_new = drift(state[P_X, i], vx, dt)
@@ -215,7 +228,7 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             state[P_VX, i] = vx + kx
             state[P_VY, i] = vy + ky
             if rotation:
-                w, kw = half_kick(state[P_W, i], state[P_TQ, i], half / state[P_I, i])
+                w, kw = half_kick(state[P_W, i], state[P_TQ, i], half * state[P_INV_I, i])
                 state[P_TH, i] = drift(state[P_TH, i], w, dt)
                 if state[P_R, i] != state[P_B, i]:   # a disk's contacts ignore its angle
                     # turn (cos, sin) by w dt (a Taylor series for small turns; re-synced
@@ -234,21 +247,24 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
                 return step
         t = diag[D_TIME] + dt
         diag[D_TIME] = t
-        ves_x, ves_y, ves_vx, ves_vy = vessel_kinematics(t, drive)
+        if steady:
+            ves_x, ves_y, ves_vx, ves_vy = steady_vessel_kinematics(t, drive, amp, omega, cb, sb)
+        else:
+            ves_x, ves_y, ves_vx, ves_vy = vessel_kinematics(t, drive)
         _apply_boundaries(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy)
         power = compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx,
                                ves_vy, dt)
         for i in range(n):
             if act[i] == 0.0:
                 continue
-            inv_m = half / state[P_M, i]
+            inv_m = half * state[P_INV_M, i]
             state[P_VX, i] = closing_half_kick(state[P_VX, i], state[P_FX, i], inv_m,
                                                state[P_KX, i])
             state[P_VY, i] = closing_half_kick(state[P_VY, i], state[P_FY, i], inv_m,
                                                state[P_KY, i])
             if rotation:
                 state[P_W, i] = closing_half_kick(state[P_W, i], state[P_TQ, i],
-                                                  half / state[P_I, i], state[P_KW, i])
+                                                  half * state[P_INV_I, i], state[P_KW, i])
         diag[D_WORK_IN] += power * dt
         diag[D_WORK_ABS] += abs(power) * dt
         istate[I_STEP] += 1
@@ -256,7 +272,10 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             return step + 1
         # energy balance every guard_every steps and at the end of every call, so a short
         # call (a few steps of a fast impact) cannot return an energy gain unchecked
-        if guard_every > 0 and (istate[I_STEP] % guard_every == 0 or step == n_steps - 1):
+        to_guard -= 1
+        if to_guard == 0:
+            to_guard = guard_every
+        if guard_every > 0 and (to_guard == guard_every or step == n_steps - 1):
             excess = (mechanical_energy(state, diag, prm) - diag[D_E_START] - diag[D_WORK_IN]
                       + diag[D_E_REMOVED])
             if excess > diag[D_E_TOL] + 1e-2 * diag[D_WORK_ABS]:
