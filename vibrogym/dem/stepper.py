@@ -17,7 +17,8 @@ One step (dt from ``prm[K_DT]``):
      overflow can return and be retried;
   2. half kick with the stored forces, drift (velocity Verlet, symplectic);
      the dashpots see the half-step velocity extrapolated to the step's end;
-  3. boundaries: periodic wrap, discharge over an open end, re-feed;
+  3. boundaries: periodic wrap, discharge over an open end (its time into
+     ``state[P_T_OUT]``), re-feed;
   4. new forces at the new positions with the half-step velocities;
   5. second half kick; work done by the vessel into the energy ledger;
   6. every ``cfg[C_GUARD_EVERY]`` steps and at the end of the call: energy balance check.
@@ -110,6 +111,9 @@ def _apply_boundaries(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_v
         if x <= ves_x + length or right == RIGHT_WALL:
             continue
         istate[I_NDISCHARGED] += 1
+        # discharge time: the end of the step that took the centre past the lip (error < dt);
+        # an open end leaves the particle's x, y, vx, vy frozen at these lip values
+        state[P_T_OUT, i] = diag[D_TIME]
         if right == RIGHT_OPEN:
             diag[D_E_REMOVED] += particle_energy(state, i, gx, gy)
             state[P_ACTIVE, i] = 0.0
