@@ -158,11 +158,34 @@ class VibroConveyorEnv(gym.Env):
       ``effort_weight`` (see above).
     * ``pile_cache_size`` (4): settled piles per configuration;
       ``render_size`` ((640, 320)): (width, height) of rendered frames.
+    * ``scale``: the discharge scale under an open right end (:mod:`vibrogym.plant.scale`,
+      docs/plant.md): None (default) = ``vibrogym.plant.ScaleConfig()`` when the scene's
+      ``right_end`` is "open" (drop 0.1 m, lag 0.05 s, noise 0.2 g, resolution 0.1 g,
+      50 Hz), no scale otherwise; False = no scale; a ``ScaleConfig`` or a dict of its
+      fields (a ``ValueError`` unless ``right_end`` is "open").  Its noise Generator is
+      spawned from ``np_random`` at each reset.  ``env.unwrapped.tare_scale()`` empties it.
 
     Reset options: the physical parameters above, ``setpoint``, ``schedule``
     (or ``setpoint_schedule``), ``setpoint_step``, ``setpoint_step_time`` and
     ``pile_index``; they apply to that episode only.  Unknown or invalid
     keywords and options raise ``ValueError`` naming them.
+
+    ## Info
+
+    ``reset`` and every ``step`` give, besides the keys above:
+
+    * ``mass_balance``: dict in kg -- ``hopper`` (0: no hopper yet), ``trough`` (active
+      particles), ``falling`` (discharged over an open end, not landed), ``scale``
+      (landed since the last tare), ``removed`` (tared away, discharged with no scale, or
+      lost over an open left end) and ``total``; the parts sum to ``total`` (particle
+      counts times the particle mass), and ``total`` is the episode's particle count
+      times the mass (only a hopper refill would change it).  A recirculating end re-feeds
+      particles at once: they stay in ``trough``.  ``mass_balance_counts``: the same in
+      particles (integers, summing exactly).
+    * ``scale_reading`` (with a scale): the scale's held sample (kg) at the interval's end.
+    * Each step also: ``time``, ``conveying_velocity``, ``throughput``, ``n_discharged``,
+      ``amplitude``, ``frequency``, ``amplitude_requested``, ``acceleration``,
+      ``action_clipped``, ``drive_limited``, ``effort``, ``n_active`` and the reward terms.
 
     ## Vectorized environment
 
@@ -187,7 +210,7 @@ class VibroConveyorEnv(gym.Env):
                  stiffness_scale=None, scene_overrides=None, randomize=None,
                  flat_ratio=None, friction_pp=None, friction_pw=None, restitution_pp=None,
                  restitution_pw=None, n_particles=None, trough_angle_deg=None,
-                 pile_cache_size=4, render_size=(640, 320), **config):
+                 pile_cache_size=4, render_size=(640, 320), scale=None, **config):
         unknown = sorted(set(config) - set(EnvConfig.field_names()))
         if unknown:
             raise ValueError("unknown keyword argument(s) " + ", ".join(map(repr, unknown))
@@ -210,6 +233,7 @@ class VibroConveyorEnv(gym.Env):
         self._explicit = tuple(scene_overrides or ())      # fields the preset must not touch
         self.scene = core.episode_scene(nominal, self.params, self.fidelity, self._explicit)
         self.randomize = core.check_randomize(randomize, self.scene)
+        self.scale_config = core.resolve_scale(scale, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:
             V.invalid("control_interval", self.cfg.control_interval,
@@ -225,6 +249,8 @@ class VibroConveyorEnv(gym.Env):
         self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale)
         self.sim: Simulation | None = None
         self.task = None
+        self.scale = None            # the episode's DischargeScale (None without one)
+        self.ledger = None           # the episode's MassLedger
 
     # ------------------------------------------------------------ episode
     def reset(self, *, seed=None, options=None):
@@ -254,6 +280,7 @@ class VibroConveyorEnv(gym.Env):
         pile.place_into(sim)
         sim.set_drive(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg, ramp_time=0.0)
         self.sim = sim
+        self.scale, self.ledger = core.make_plant(self.scale_config, sim, self.np_random)
         self.pile_index = int(k)
         self._n_steps = max(1, int(round(self.cfg.control_interval / sim.dt)))
         self._mass_out = 0.0
@@ -262,7 +289,8 @@ class VibroConveyorEnv(gym.Env):
         info = {"time": sim.time, "pile_index": self.pile_index, "dt": sim.dt,
                 "settled": pile.settled,
                 "steps_per_interval": self._n_steps,
-                **{p: getattr(scene, p) for p in PHYSICAL_PARAMS}}
+                **{p: getattr(scene, p) for p in PHYSICAL_PARAMS},
+                **core.plant_info(self.ledger, sim, self.scale)}
         if self.task is not None:
             info["setpoint"] = self.task.value
         return obs, info
@@ -298,6 +326,7 @@ class VibroConveyorEnv(gym.Env):
         cmd, setpoint, before = pending
         cfg, sim = self.cfg, self.sim
         after = snapshot(sim)
+        core.advance_plant(self.scale, sim, before.time)
         v_m, thr = core.interval_rates(before, after, sim.scene.particle_mass)
         span = after.time - before.time
         self._mass_out += thr * span
@@ -315,10 +344,20 @@ class VibroConveyorEnv(gym.Env):
                 "acceleration": cmd.amplitude * (2.0 * math.pi * cmd.frequency) ** 2,
                 "action_clipped": cmd.action_clipped, "drive_limited": cmd.drive_limited,
                 "effort": core.effort(cmd.amplitude, cmd.frequency, cfg), "n_active": n_active,
-                **terms}
+                **terms, **core.plant_info(self.ledger, sim, self.scale)}
         if setpoint is not None:
             info["setpoint"] = setpoint
         return obs, rew, n_active == 0, False, info
+
+    def tare_scale(self) -> float:
+        """Empty the discharge scale now (:meth:`vibrogym.plant.DischargeScale.tare`);
+        returns the mass removed (kg; it moves to ``mass_balance["removed"]``)."""
+        if self.sim is None:
+            raise RuntimeError("VibroConveyorEnv.tare_scale() called before reset()")
+        if self.scale is None:
+            raise RuntimeError("VibroConveyorEnv.tare_scale(): this env has no discharge scale "
+                               "(a scale needs scene right_end = 'open'; see the scale argument)")
+        return self.scale.tare()
 
     # ------------------------------------------------------------- render
     def render(self):

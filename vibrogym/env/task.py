@@ -13,6 +13,9 @@ code and the physics exists once:
   second over one control interval.
 * :func:`observation` / :func:`reward` -- the scaled float32 observation and the
   reward terms.
+* :func:`resolve_scale` / :func:`make_plant` / :func:`advance_plant` / :func:`plant_info`
+  -- the discharge scale and mass balance of an episode (:mod:`vibrogym.plant`):
+  ``info["mass_balance"]``, ``info["mass_balance_counts"]``, ``info["scale_reading"]``.
 * :func:`episode_scene` -- the per-episode physical configuration (the options are
   :class:`vibrogym.env.config.EnvConfig`; the settled-pile cache that makes ``reset``
   cheap is :mod:`vibrogym.env.piles`).
@@ -31,6 +34,7 @@ from ..drive_rules import limit_amplitude
 from ..fidelity import Fidelity, load_fidelity
 from ..scene import Scene, load_scene
 from ..measurement import PositionSnapshot, conveying_velocity
+from ..plant import DischargeScale, MassLedger, ScaleConfig
 from ..simulation import Simulation
 from .config import PHYSICAL_PARAMS, SCHEDULES, TASK_SCENES, EnvConfig
 
@@ -310,3 +314,53 @@ def check_randomize(randomize, nominal: Scene) -> dict:
         out[name] = spec
     return out
 
+
+
+# ------------------------------------------------------------ plant
+def resolve_scale(scale, scene: Scene) -> ScaleConfig | None:
+    """The env's scale config: ``None`` = a default :class:`ScaleConfig` under an open right
+    end (with gravity) and no scale otherwise; ``False`` = no scale; a ``ScaleConfig`` or a
+    dict of its fields = that scale (needs ``right_end = "open"`` and gravity > 0)."""
+    if scale is None:
+        return ScaleConfig() if scene.right_end == "open" and scene.gravity > 0 else None
+    if scale is False:
+        return None
+    if isinstance(scale, dict):
+        scale = ScaleConfig(**scale)
+    if not isinstance(scale, ScaleConfig):
+        V.invalid("scale", scale, "None, False, a vibrogym.plant.ScaleConfig or a dict of "
+                  "its fields")
+    if scene.right_end != "open" or not scene.gravity > 0:
+        V.invalid("scale", scale, f"None or False for scene '{scene.name}' (right_end = "
+                  f"{scene.right_end!r}, gravity = {scene.gravity:g} m/s^2): a discharge scale "
+                  "needs right_end = 'open' and gravity > 0")
+    return scale
+
+
+def make_plant(scale_config: ScaleConfig | None, sim: Simulation,
+               rng: np.random.Generator) -> tuple[DischargeScale | None, MassLedger]:
+    """An episode's scale (or None) and mass ledger, starting at ``sim.time``.  The scale's
+    noise Generator is spawned from ``rng`` (``Generator.spawn``: the env's own stream of
+    draws is not consumed, so adding a scale changes no other random draw)."""
+    ledger = MassLedger(sim.scene.n_particles, sim.scene.particle_mass)
+    if scale_config is None:
+        return None, ledger
+    return DischargeScale(scale_config, rng.spawn(1)[0], sim.scene.gravity, sim.time), ledger
+
+
+def advance_plant(scale: DischargeScale | None, sim: Simulation, t_from: float) -> None:
+    """Feed the scale the discharges after ``t_from`` (s) and advance it to ``sim.time``."""
+    if scale is not None:
+        scale.take_discharges(sim, t_from)
+
+
+def plant_info(ledger: MassLedger, sim: Simulation, scale: DischargeScale | None,
+               n_hopper: int = 0) -> dict:
+    """The plant's info keys: ``mass_balance`` (kg), ``mass_balance_counts`` (particles)
+    and, with a scale, ``scale_reading`` (kg)."""
+    counts = ledger.counts(sim, scale, n_hopper)
+    out = {"mass_balance": counts.masses(ledger.particle_mass),
+           "mass_balance_counts": counts.as_dict()}
+    if scale is not None:
+        out["scale_reading"] = scale.reading
+    return out

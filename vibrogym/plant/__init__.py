@@ -1,0 +1,26 @@
+"""Plant parts around the conveyor: what a real feeder line measures and holds.
+
+The DEM (:mod:`vibrogym.dem`, :class:`vibrogym.Simulation`) moves the particles in the
+trough; this package models the equipment around it, as plain Python over the
+simulation's arrays and events (SI units: kg, s, m, Hz).  Parts:
+
+* :mod:`.scale` -- the **discharge scale** (design building block B1): particles
+  discharged over an open right end fall a drop height H onto a load cell whose
+  reading is the landed mass through a first-order lag, with Gaussian noise,
+  quantisation, a sample rate (zero-order hold) and ``tare()``.  Config:
+  :class:`ScaleConfig`; the scale: :class:`DischargeScale`.
+* :mod:`.mass_balance` -- the **mass balance** every env reports as
+  ``info["mass_balance"]``: hopper, trough, falling, scale, removed and total (kg),
+  kept as an integer particle-count ledger so the parts sum to the total exactly.
+* hopper and gate inlet (B2) -- not here yet: the ledger's ``n_hopper`` argument
+  and :meth:`MassLedger.refill` are its hooks.
+* resonant drive (B3) and plant sensors (B4) -- planned (``research/control_tasks.md``).
+
+The environments (:mod:`vibrogym.env`) own one scale and one ledger per episode and
+advance them once per control interval (:mod:`vibrogym.env.task`).
+"""
+from .mass_balance import PARTS, MassLedger, ParticleCounts
+from .scale import FALL_MODELS, DischargeScale, ScaleConfig
+
+__all__ = ["ScaleConfig", "DischargeScale", "FALL_MODELS", "MassLedger", "ParticleCounts",
+           "PARTS"]
