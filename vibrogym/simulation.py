@@ -159,10 +159,12 @@ class Simulation:
         """Time (s) of each particle's last discharge over the right end, NaN if none (n,).
 
         Recorded by the kernel (``layout.P_T_OUT``) at the end of the step that took the
-        centre past the lip (so within one dt of the crossing); reset to NaN by ``place``.
+        centre past the lip (so within one dt of the crossing); ``place`` clears it (the
+        kernel row holds ``layout.T_OUT_NONE`` = -1 for "none").
         A recirculated particle keeps the time of its last pass.
         """
-        return self.world.state[L.P_T_OUT].copy()
+        t_out = self.world.state[L.P_T_OUT]
+        return np.where(t_out >= 0.0, t_out, np.nan)
 
     def discharged_since(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Discharges over the right end after time ``t`` (s): (indices, times), by time.
@@ -174,8 +176,7 @@ class Simulation:
         """
         t = V.number("t", t, "a finite number (s)")
         t_out = self.world.state[L.P_T_OUT]
-        with np.errstate(invalid="ignore"):
-            idx = np.flatnonzero(t_out > t)
+        idx = np.flatnonzero((t_out > t) & (t_out >= 0.0))     # T_OUT_NONE (-1): never
         times = t_out[idx]
         order = np.lexsort((idx, times))
         return idx[order].astype(np.int64), times[order]
@@ -192,7 +193,7 @@ class Simulation:
         st = self.world.state
         pos = st[[L.P_X, L.P_Y]][:, idx].T.copy()
         vel = st[[L.P_VX, L.P_VY]][:, idx].T.copy()
-        gone = (st[L.P_ACTIVE, idx] == 0.0) & np.isfinite(st[L.P_T_OUT, idx])
+        gone = (st[L.P_ACTIVE, idx] == 0.0) & (st[L.P_T_OUT, idx] >= 0.0)
         pos[~gone] = np.nan
         vel[~gone] = np.nan
         return pos, vel
@@ -291,7 +292,7 @@ class Simulation:
         st[L.P_W] = omg
         st[L.P_UNWRAP] = pos[:, 0] - st[L.P_X]
         st[L.P_ACTIVE] = 1.0
-        st[L.P_T_OUT] = np.nan
+        st[L.P_T_OUT] = L.T_OUT_NONE
         self.world.reset_history()
         self._dead = None
         self.world.istate[L.I_ERR] = 0

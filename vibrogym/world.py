@@ -80,7 +80,7 @@ class World:
         self.state[L.P_M] = scene.particle_mass
         self.state[L.P_I] = scene.particle_inertia
         self.state[L.P_ACTIVE] = 1.0
-        self.state[L.P_T_OUT] = np.nan
+        self.state[L.P_T_OUT] = L.T_OUT_NONE
         self.istate = np.zeros(L.N_ISTATE, dtype=np.int64)
         self.diag = np.zeros(L.N_DIAG)
         self.drive = np.zeros(L.N_DRIVE)

@@ -37,9 +37,10 @@ P_NCONTACT = 25                     # contacts (walls + particles) at the last f
 P_NCONTACT_PREV = 26                # max(1, contacts at the evaluation before): friction's mass splitting
 P_SPLIT_M, P_SPLIT_I = 27, 28       # P_NCONTACT_PREV / m (1/kg), / I (1/(kg m^2); 0 without rotation)
 P_T_OUT = 29                        # time (s) of the last discharge over the right end (open or
-                                    # recirculate), NaN if none since ``place``; whoever (re)activates
-                                    # a particle (``place``, a hopper inlet) sets it back to NaN
+                                    # recirculate), T_OUT_NONE if none since ``place``; whoever
+                                    # (re)activates a particle (``place``, a hopper inlet) resets it
 N_PFIELD = 30
+T_OUT_NONE = -1.0                   # P_T_OUT of a particle never discharged (times are >= 0)
 
 # ---- per-pair history (rows of ``pdata``) ----
 PD_NX, PD_NY = 0, 1   # common normal of the last solve (unit vector), warm start

@@ -88,7 +88,7 @@ class MassLedger:
         active = st[L.P_ACTIVE] != 0.0
         n_trough = int(np.count_nonzero(active))
         # discharged over an open right end: inactive with a discharge time
-        n_out = int(np.count_nonzero(~active & np.isfinite(st[L.P_T_OUT])))
+        n_out = int(np.count_nonzero(~active & (st[L.P_T_OUT] >= 0.0)))
         n_left = int(sim.world.istate[L.I_NLOST_LEFT])
         if scale is None:
             falling, landed, removed = 0, 0, n_out
