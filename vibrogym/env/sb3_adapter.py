@@ -22,16 +22,17 @@ except ImportError as exc:  # pragma: no cover - exercised only without the rl e
 
 
 def _split_infos(infos: dict, n: int) -> list[dict]:
-    """Gymnasium's dict-of-arrays infos (with ``_key`` masks) -> one dict per sub-env."""
+    """Gymnasium's dict-of-arrays infos (with ``_key`` masks) -> one dict per sub-env;
+    nested dicts (``final_info``, ``mass_balance``, ...) are split the same way, at any depth."""
     out: list[dict] = [{} for _ in range(n)]
     for key, value in infos.items():
         if key.startswith("_"):
             continue
         mask = infos.get("_" + key)
+        parts = _split_infos(value, n) if isinstance(value, dict) else None
         for i in range(n):
             if mask is None or mask[i]:
-                out[i][key] = value[i] if not isinstance(value, dict) else \
-                    {k: v[i] for k, v in value.items() if not k.startswith("_")}
+                out[i][key] = parts[i] if parts is not None else value[i]
     return out
 
 
