@@ -168,3 +168,38 @@ def test_scale_argument_is_validated_and_can_be_switched_off():
     env.reset(seed=0)
     assert env.unwrapped.scale.config.drop_height == 0.15
     assert env.observation_space.shape == (11,)            # observations unchanged
+
+
+def run_until_discharged(env, n_min=2, max_steps=60):
+    env.reset(seed=0)
+    act = np.array([0.6, 0.0], dtype=np.float32)
+    for _ in range(max_steps):
+        info = env.step(act)[4]
+        if info["mass_balance_counts"]["trough"] <= 10 - n_min:
+            return info
+    raise AssertionError("no discharge")
+
+
+def test_open_end_without_scale_counts_discharges_as_removed():
+    env = gym.make("VibroConveyor-v0", scale=False, **OPEN)
+    info = run_until_discharged(env)
+    c = info["mass_balance_counts"]
+    assert c["removed"] == 10 - c["trough"] >= 2 and c["falling"] == c["scale"] == 0
+    assert c["removed"] == env.unwrapped.sim.n_discharged
+
+
+def test_ballistic_fall_uses_the_upward_lab_velocity_at_the_lip():
+    env = gym.make("VibroConveyor-v0", scale=dict(fall_model="ballistic", drop_height=0.1),
+                   **OPEN)
+    info = run_until_discharged(env, n_min=1)
+    u = env.unwrapped
+    idx, t_d = u.sim.discharged_since(-1.0)
+    _pos, vel = u.sim.discharge_state(idx)
+    alpha = u.sim.scene.trough_angle
+    v_up = vel[:, 0] * math.sin(alpha) + vel[:, 1] * math.cos(alpha)
+    g, h = u.sim.scene.gravity, 0.1
+    land = t_d + (v_up + np.sqrt(v_up ** 2 + 2 * g * h)) / g
+    falling = land[land > u.sim.time]
+    np.testing.assert_allclose(u.scale.landing_times, np.sort(falling), rtol=1e-13)
+    assert u.scale.n_falling + u.scale.n_landed == idx.size
+    assert not np.allclose(land - t_d, math.sqrt(2 * h / g))   # v_up matters here
