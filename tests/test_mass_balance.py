@@ -69,17 +69,35 @@ def test_discharged_since_gives_kernel_times_inside_each_interval_and_the_lip_st
     assert np.all(np.isnan(sim.discharge_times))    # place re-activates and clears
 
 
+def test_ledger_counts_discharge_events_so_reused_slots_and_refills_balance():
+    """No scale: discharges are removed; re-activating the discharged slots (as a hopper
+    would re-dump them) with a documented refill keeps every part and the total exact."""
+    sim = open_sim()
+    led = MassLedger(sim)
+    sim.set_drive(2e-4, 60.0, 30.0)
+    sim.advance(0.5)
+    c = led.counts(sim)
+    k = sim.n_discharged
+    assert k > 0 and (c.trough, c.removed, c.total, c.unaccounted) == (10 - k, k, 10, 0)
+    sim.place(sim.positions * 0 + np.column_stack([0.006 + 0.011 * (np.arange(10) % 5),
+                                                   0.006 + 0.011 * (np.arange(10) // 5)]))
+    led.refill(k)                  # k new particles into the plant, in the reused slots
+    c = led.counts(sim)
+    assert (c.trough, c.removed, c.total, c.unaccounted) == (10, k, 10 + k, 0)
+    assert MassLedger(sim).counts(sim).removed == 0            # a new ledger: new baseline
+
+
 def test_recirculating_end_records_the_pass_and_keeps_the_particle_in_the_trough():
     sc = vg.load_scene("paper").replace(n_particles=10, trough_length=0.06, fill_width=0.04,
                                         flat_ratio=0.81, stiffness_pp=5.8e4, stiffness_pw=11.5e4,
                                         right_end="recirculate")
     sim = vg.Simulation(sc, seed=0)
     t0 = sim.time
+    led = MassLedger(sim)
     sim.set_drive(2e-4, 60.0, 30.0)
     sim.advance(0.6)
     idx, t = sim.discharged_since(t0)
     assert sim.n_discharged >= idx.size > 0 and sim.active.all()
-    led = MassLedger(10, sc.particle_mass)
     c = led.counts(sim)
     assert (c.trough, c.falling, c.scale, c.removed, c.unaccounted) == (10, 0, 0, 0, 0)
 

@@ -342,7 +342,7 @@ def make_plant(scale_config: ScaleConfig | None, sim: Simulation,
     """An episode's scale (or None) and mass ledger, starting at ``sim.time``.  The scale's
     noise Generator is spawned from ``rng`` (``Generator.spawn``: the env's own stream of
     draws is not consumed, so adding a scale changes no other random draw)."""
-    ledger = MassLedger(sim.scene.n_particles, sim.scene.particle_mass)
+    ledger = MassLedger(sim)      # a hopper inlet: MassLedger(sim, n_hopper=<its level>)
     if scale_config is None:
         return None, ledger
     return DischargeScale(scale_config, rng.spawn(1)[0], sim.scene.gravity, sim.time), ledger

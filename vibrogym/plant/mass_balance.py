@@ -16,6 +16,12 @@ particle of the episode is in exactly one part:
 * ``total`` -- the particles the episode started with plus the documented refills
   (:meth:`MassLedger.refill`, for a hopper's refills); nothing else changes it.
 
+The ledger counts particles and *events*, not particle slots: ``falling``, ``scale`` and
+``removed`` come from the scale's counts and the kernel's discharge counters (since the
+ledger started), so a slot that is reused after its discharge (a hopper inlet re-dumping
+it into the reservoir: pass ``n_hopper`` = the reservoir level and call :meth:`refill` for
+each dump) is not counted twice.
+
 The ledger counts particles (integers) and multiplies by the particle mass, so
 ``hopper + trough + falling + scale + removed == total`` holds in counts exactly and in
 kg to floating-point round-off (one ulp-level rounding per part).  ``total`` is kept
@@ -60,12 +66,21 @@ class ParticleCounts:
 
 
 class MassLedger:
-    """The mass balance of one episode: ``n_initial`` particles of ``particle_mass`` kg."""
+    """The mass balance of one episode of ``sim`` (a :class:`vibrogym.Simulation`), from now.
 
-    def __init__(self, n_initial: int, particle_mass: float):
-        self.n_initial = V.integer("n_initial", n_initial, "an integer >= 0", lambda v: v >= 0)
-        self.particle_mass = V.number("particle_mass", particle_mass, "a finite number > 0 (kg)",
-                                      lambda v: v > 0)
+    The plant starts with the particles in the trough now plus ``n_hopper`` in a hopper
+    reservoir (nothing falling or on the scale: start the scale at the same time); the
+    kernel's discharge and left-loss counters are taken as the baseline.
+    """
+
+    def __init__(self, sim, n_hopper: int = 0):
+        n_hopper = V.integer("n_hopper", n_hopper, "an integer >= 0", lambda v: v >= 0)
+        self.particle_mass = V.number("particle_mass", sim.scene.particle_mass,
+                                      "a finite number > 0 (kg)", lambda v: v > 0)
+        self.n_initial = int(np.count_nonzero(sim.world.state[L.P_ACTIVE] != 0.0)) + n_hopper
+        self.open_end = sim.scene.right_end == "open"
+        self.discharged0 = int(sim.world.istate[L.I_NDISCHARGED])
+        self.lost_left0 = int(sim.world.istate[L.I_NLOST_LEFT])
         self.n_refilled = 0
 
     @property
@@ -84,12 +99,10 @@ class MassLedger:
         :class:`vibrogym.plant.DischargeScale` (None: open-end discharges are removed at
         once); ``n_hopper``: particles in a hopper reservoir (0 without a hopper).
         """
-        st = sim.world.state
-        active = st[L.P_ACTIVE] != 0.0
-        n_trough = int(np.count_nonzero(active))
-        # discharged over an open right end: inactive with a discharge time
-        n_out = int(np.count_nonzero(~active & (st[L.P_T_OUT] >= 0.0)))
-        n_left = int(sim.world.istate[L.I_NLOST_LEFT])
+        n_trough = int(np.count_nonzero(sim.world.state[L.P_ACTIVE] != 0.0))
+        # discharge events over an open right end (a recirculating end re-feeds them)
+        n_out = int(sim.world.istate[L.I_NDISCHARGED]) - self.discharged0 if self.open_end else 0
+        n_left = int(sim.world.istate[L.I_NLOST_LEFT]) - self.lost_left0
         if scale is None:
             falling, landed, removed = 0, 0, n_out
         else:
