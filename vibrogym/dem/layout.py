@@ -40,7 +40,11 @@ P_INV_M, P_INV_I = 29, 30           # 1/m (1/kg), 1/I (1/(kg m^2)), refreshed at
 P_C_PW, P_C_PP = 31, 32             # linear dashpot 2 zeta sqrt(m_eff k) (N s/m) against a wall and
                                     # against an equal-mass particle (m_eff = m/2), refreshed likewise
 P_SPLIT_Q = 33                      # P_SPLIT_M + P_SPLIT_I r^2: a disk's split tangential compliance
-N_PFIELD = 34
+P_T_OUT = 34                        # time (s) of the last discharge over the right end (open or
+                                    # recirculate), T_OUT_NONE if none since ``place``; whoever
+                                    # (re)activates a particle (``place``, a hopper inlet) resets it
+N_PFIELD = 35
+T_OUT_NONE = -1.0                   # P_T_OUT of a particle never discharged (times are >= 0)
 
 # ---- per-pair history (rows of ``pdata``) ----
 PD_NX, PD_NY = 0, 1   # common normal of the last solve (unit vector), warm start

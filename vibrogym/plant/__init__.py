@@ -1,6 +1,28 @@
 """Plant parts around the conveyor: what a real feeder line measures and holds.
 
-* :mod:`.sensors` -- plant sensors (laser height, camera height profile, surface
+The DEM (:mod:`vibrogym.dem`, :class:`vibrogym.Simulation`) moves the particles in the
+trough; this package models the equipment around it, as plain Python over the
+simulation's arrays and events (SI units: kg, s, m, Hz).  Parts:
+
+* :mod:`.scale` -- the **discharge scale** (design building block B1): particles
+  discharged over an open right end fall a drop height H onto a load cell whose
+  reading is the landed mass through a first-order lag, with Gaussian noise,
+  quantisation, a sample rate (zero-order hold) and ``tare()``.  Config:
+  :class:`ScaleConfig`; the scale: :class:`DischargeScale`.
+* :mod:`.mass_balance` -- the **mass balance** every env reports as
+  ``info["mass_balance"]``: hopper, trough, falling, scale, removed and total (kg),
+  kept as an integer particle-count ledger so the parts sum to the total exactly.
+* :mod:`.sensors` -- **plant sensors** (laser height, camera height profile, surface
   velocity, tray amplitude) and the instrument model (noise, delay, quantisation,
   dropout) between the true value and the observation.
+* hopper and gate inlet (B2) and the resonant drive (B3): see ``research/control_tasks.md``;
+  the ledger's ``n_hopper`` argument and :meth:`MassLedger.refill` are the hopper's hooks.
+
+The environments (:mod:`vibrogym.env`) own one scale and one ledger per episode and
+advance them once per control interval (:mod:`vibrogym.env.task`).
 """
+from .mass_balance import PARTS, MassLedger, ParticleCounts
+from .scale import FALL_MODELS, DischargeScale, ScaleConfig
+
+__all__ = ["ScaleConfig", "DischargeScale", "FALL_MODELS", "MassLedger", "ParticleCounts",
+           "PARTS"]
