@@ -20,6 +20,9 @@ __all__ = ["Scene", "load_scene", "available_scenes", "scenes_dir"]
 NORMAL_MODELS = ("linear", "hertz")
 FRICTION_MODELS = ("coulomb", "cundall_strack")
 RIGHT_ENDS = ("wall", "open", "periodic", "recirculate")
+LEFT_ENDS = ("wall", "hopper")
+HOPPER_RIGHT_ENDS = ("open", "wall")   # right ends a hopper inlet works with
+SLOT_PITCH = 2.04   # least chute size / major_radius: one insertion slot (2 * vibrogym.dem.inlet.SLOT_SPACING)
 _NOT_INHERITED = ("name", "description")   # describe one file, never copied by `extends`
 
 
@@ -42,6 +45,22 @@ class Scene:
     Vessel: trough_length (m, > 0); trough_angle_deg (deg, |.| < 60);
       left_wall (bool); right_end ("wall" | "open" | "periodic" |
       "recirculate"); gravity g (m/s^2, >= 0).
+    Left end: left_end ("wall" | "hopper").  "wall": the end of ``left_wall``.
+      "hopper": a hopper inlet (``vibrogym.dem.inlet``): the left wall is the
+      hopper's back wall (left_wall must be true), a gate plate stands at
+      x = gate_x (m from the left wall, >= one slot pitch 2.04 r) from
+      gate_height h_g (m above the floor, >= 2.04 r) upwards, and particles
+      from the reservoir enter the chute between the two, below h_g, whenever
+      an insertion slot there is free, the reservoir is not empty and
+      min_insertion_interval (s, >= 0; 1/interval is the maximum insertion
+      rate) has passed since the last insertion.  n_particles counts the
+      trough and the reservoir together; hopper_capacity (particles, None =
+      n_particles) bounds the reservoir and hopper_fill (particles, None =
+      hopper_capacity) is its initial content; the other n_particles -
+      hopper_fill particles start as a pile right of the gate (fill_width
+      then measures from the left wall and must be >= gate_x + 2r).  Needs
+      right_end "open" or "wall".  The hopper fields are ignored with
+      left_end = "wall".
     Initial pile: fill_width (m, deposition region at the left end, in
       [2r, trough_length]); settle_time_max (s, > 0, longest settling allowed).
     Time step: dt (s, > 0, or None = automatic: dt_fraction * the shortest
@@ -76,6 +95,12 @@ class Scene:
     contact_tolerance: float = 1e-6
     contact_max_iter: int = 20
     settle_time_max: float = 2.0
+    left_end: str = "wall"
+    gate_height: float = 0.03
+    gate_x: float = 0.025
+    hopper_capacity: int | None = None
+    hopper_fill: int | None = None
+    min_insertion_interval: float = 0.01
     name: str = "custom"
     description: str = ""
 
@@ -93,12 +118,62 @@ class Scene:
         if self.fill_width < 2.0 * self.major_radius:
             _fail("fill_width", self.fill_width,
                   f"must be >= one particle diameter 2*major_radius ({2 * self.major_radius!r} m)")
+        if self.has_hopper:
+            self._check_hopper()
         if self.is_periodic and self.trough_length < 8.0 * self.major_radius:
             _fail("trough_length", self.trough_length,
                   f"must be >= 8*major_radius ({8 * self.major_radius!r} m) when "
                   "right_end = 'periodic'")
 
+    def _check_hopper(self) -> None:
+        """Cross-field rules of ``left_end = "hopper"``."""
+        r = self.major_radius
+        pitch = SLOT_PITCH * r
+        if not self.left_wall:
+            _fail("left_wall", self.left_wall, "must be true when left_end = 'hopper' (the "
+                  "left wall is the hopper's back wall)")
+        if self.right_end not in HOPPER_RIGHT_ENDS:
+            _fail("right_end", self.right_end, "must be one of "
+                  + ", ".join(repr(e) for e in HOPPER_RIGHT_ENDS) + " when left_end = 'hopper'")
+        if self.gate_height < pitch:
+            _fail("gate_height", self.gate_height, f"must be >= one insertion slot 2.04*major_radius "
+                  f"({pitch!r} m) when left_end = 'hopper'")
+        if self.gate_x < pitch:
+            _fail("gate_x", self.gate_x, f"must be >= one insertion slot 2.04*major_radius "
+                  f"({pitch!r} m) when left_end = 'hopper'")
+        if self.gate_x + 2.0 * r > self.trough_length:
+            _fail("gate_x", self.gate_x, f"must leave one particle diameter of trough after the "
+                  f"gate: <= trough_length - 2*major_radius ({self.trough_length - 2 * r!r} m)")
+        if self.reservoir_capacity > self.n_particles:
+            _fail("hopper_capacity", self.hopper_capacity,
+                  f"must be <= n_particles ({self.n_particles}) or None")
+        if self.reservoir_fill > self.reservoir_capacity:
+            _fail("hopper_fill", self.hopper_fill,
+                  f"must be <= hopper_capacity ({self.reservoir_capacity}) or None")
+        if self.reservoir_fill < self.n_particles and self.fill_width < self.gate_x + 2.0 * r:
+            _fail("fill_width", self.fill_width, f"must be >= gate_x + 2*major_radius "
+                  f"({self.gate_x + 2.0 * r!r} m): the initial pile lies right of the gate")
+
     # ----------------------------------------------------------- derived values
+    @property
+    def has_hopper(self) -> bool:
+        """True when the left end is a hopper inlet (left_end = 'hopper')."""
+        return self.left_end == "hopper"
+
+    @property
+    def reservoir_capacity(self) -> int:
+        """hopper_capacity with None resolved (particles; 0 without a hopper)."""
+        if not self.has_hopper:
+            return 0
+        return self.n_particles if self.hopper_capacity is None else self.hopper_capacity
+
+    @property
+    def reservoir_fill(self) -> int:
+        """hopper_fill with None resolved: the reservoir's initial content (particles)."""
+        if not self.has_hopper:
+            return 0
+        return self.reservoir_capacity if self.hopper_fill is None else self.hopper_fill
+
     @property
     def minor_radius(self) -> float:
         """Semi-minor axis p*r (m)."""
@@ -171,6 +246,10 @@ def _coerce(name: str, value, kind: str, allowed: str):
         if value is None or (isinstance(value, str) and value == "auto"):
             return None
         kind = "float"
+    if kind == "optint":
+        if value is None or (isinstance(value, str) and value == "auto"):
+            return None
+        kind = "int"
     if kind == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             _fail(name, value, allowed)
@@ -233,6 +312,12 @@ _RULES = {
     "contact_tolerance": ("float", _pos, _num("> 0 (rad)")),
     "contact_max_iter": ("int", lambda v: v >= 1, "must be an integer >= 1"),
     "settle_time_max": ("float", _pos, _num("> 0 (s)")),
+    "left_end": _choice(LEFT_ENDS),
+    "gate_height": ("float", _pos, _num("> 0 (m)")),
+    "gate_x": ("float", _pos, _num("> 0 (m)")),
+    "hopper_capacity": ("optint", _nonneg, 'must be "auto" (None = n_particles) or an integer >= 0'),
+    "hopper_fill": ("optint", _nonneg, 'must be "auto" (None = hopper_capacity) or an integer >= 0'),
+    "min_insertion_interval": ("float", _nonneg, _num(">= 0 (s)")),
     "name": ("str", None, "must be a string"),
     "description": ("str", None, "must be a string"),
 }
@@ -249,7 +334,12 @@ def _check_keys(d: dict, source: str) -> None:
 
 # ------------------------------------------------------------------ loading
 def scenes_dir() -> Path:
-    """Folder of the shipped scene files (package ``vibrogym.scenes``, else repo ``envs/``)."""
+    """Folder of the shipped scene files: the ``envs/`` beside this package in a source
+    checkout (so a checkout's scenes match its code even when another checkout is the
+    installed one), else the installed package ``vibrogym.scenes``."""
+    beside = Path(__file__).resolve().parent.parent / "envs"
+    if beside.is_dir() and any(beside.glob("*.toml")):
+        return beside
     try:
         from importlib.resources import files
         folder = files("vibrogym.scenes")

@@ -27,6 +27,7 @@ from .dem.drive import drive_phase, drive_values, vessel_kinematics
 from .dem.stepper import advance_world, mechanical_energy
 from .errors import PileNotSettledWarning, SimulationUnstable
 from .measurement import conveying_velocity, snapshot
+from .plant import hopper as hopper_plant
 from .scene import Scene
 from .world import OVERLAP_LIMIT, World
 from . import validation as V
@@ -97,6 +98,9 @@ class Simulation:
         self.seed = int(seed)
         self.world = World(scene, dt if dt is not None else scene.dt)
         self.rng = np.random.default_rng(self.seed)
+        # insertion angles of hopper particles: their own stream, so hopper calls never
+        # shift the draws of the deposition (same seed and calls -> same trajectory)
+        self.hopper_rng = np.random.default_rng((self.seed, 0x686F70))
         self._dead: SimulationUnstable | None = None
         self.settled: bool | None = None   # settle(): the pile came to rest in its time limit
         self._deposit()
@@ -155,6 +159,67 @@ class Simulation:
         return int(self.world.istate[L.I_NDISCHARGED])
 
     @property
+    def n_in_trough(self) -> int:
+        """Particles in the trough (active)."""
+        return int(np.count_nonzero(self.active))
+
+    # ---------------------------------------------------------- hopper inlet
+    @property
+    def hopper_level(self) -> int:
+        """Particles in the hopper reservoir (0 without a hopper)."""
+        return hopper_plant.level(self.world)
+
+    @property
+    def hopper_mass(self) -> float:
+        """Mass (kg) in the hopper reservoir."""
+        st = self.world.state
+        return float(np.sum(st[L.P_M] * (st[L.P_RESERVOIR] != 0.0)))
+
+    @property
+    def n_outside(self) -> int:
+        """Particles neither in the trough nor in the hopper (discharged, or never dumped)."""
+        return int(np.count_nonzero(hopper_plant.outside(self.world)))
+
+    @property
+    def n_inserted(self) -> int:
+        """Particles the hopper inlet inserted into the trough since the start."""
+        return int(self.world.istate[L.I_NINSERTED])
+
+    @property
+    def insertion_times(self) -> np.ndarray:
+        """Time (s) of each particle's last insertion by the hopper inlet (-1 = never)."""
+        return self.world.state[L.P_INSERT_TIME].copy()
+
+    def dump_into_hopper(self, n: int, overflow: str = "raise") -> int:
+        """Dump ``n`` particles from outside the plant into the hopper; returns those taken.
+
+        More than the free capacity (``scene.hopper_capacity`` - :attr:`hopper_level`)
+        raises ``ValueError``, or with ``overflow="spill"`` the excess is refused (the
+        return value says how many went in).  Only particles outside the trough and the
+        hopper (:attr:`n_outside`: discharged ones, or never dumped) can be dumped:
+        the simulation holds ``n_particles`` in all.  Each gets an insertion angle from
+        the simulation's seeded generator.
+        """
+        return hopper_plant.dump(self.world, self.scene, self.hopper_rng, n, overflow)
+
+    def refill_hopper(self) -> int:
+        """Fill the hopper to its capacity from the particles outside the plant (as many as
+        there are); returns how many went in."""
+        free = max(self.scene.reservoir_capacity - self.hopper_level, 0)
+        return self.dump_into_hopper(min(free, self.n_outside))   # raises without a hopper
+
+    def mass_balance(self) -> dict:
+        """Masses (kg) in the hopper, the trough and outside the plant, and their total."""
+        st = self.world.state
+        m = st[L.P_M]
+        act = st[L.P_ACTIVE] != 0.0
+        res = st[L.P_RESERVOIR] != 0.0
+        out = {"hopper": float(m[res].sum()), "trough": float(m[act].sum()),
+               "outside": float(m[~act & ~res].sum())}
+        out["total"] = float(m.sum())
+        return out
+
+    @property
     def vessel(self) -> tuple[float, float, float, float]:
         """Vessel displacement (m) and velocity (m/s): (X, Y, VX, VY)."""
         return tuple(float(v) for v in vessel_kinematics(self.time, self.world.drive))
@@ -201,25 +266,43 @@ class Simulation:
 
     # ----------------------------------------------------------- set-up
     def _deposit(self) -> None:
-        """Random deposition: a jittered lattice at the left end, random angles and order."""
+        """Random deposition: a jittered lattice at the left end, random angles and order.
+
+        With a hopper the pile (the ``n_particles - hopper_fill`` particles of lowest
+        index) lies right of the gate and the others go into the hopper."""
         sc = self.scene
         r = sc.major_radius
+        n = sc.n_particles - sc.reservoir_fill
+        x0 = sc.gate_x if sc.has_hopper else 0.0
         spacing = 2.2 * r
-        n_cols = max(1, int((sc.fill_width - 2.0 * r) / spacing) + 1)
-        n_rows = -(-sc.n_particles // n_cols)
-        slots = self.rng.permutation(n_cols * n_rows)[:sc.n_particles]
+        n_cols = max(1, int((sc.fill_width - x0 - 2.0 * r) / spacing) + 1)
+        n_rows = -(-n // n_cols)
+        slots = self.rng.permutation(n_cols * n_rows)[:n]
         slots.sort()                                   # fill bottom rows first
         cols = slots % n_cols
         rows = slots // n_cols
-        jitter = self.rng.uniform(-0.1 * r, 0.1 * r, size=(2, sc.n_particles))
-        x = 1.1 * r + cols * spacing + jitter[0]
+        jitter = self.rng.uniform(-0.1 * r, 0.1 * r, size=(2, n))
+        x = x0 + 1.1 * r + cols * spacing + jitter[0]
         y = 1.1 * r + rows * spacing + jitter[1]
-        angles = self.rng.uniform(0.0, math.pi, size=sc.n_particles) if sc.rotation and sc.flat_ratio < 1.0 \
-            else np.zeros(sc.n_particles)
-        self.place(np.column_stack([x, y]), angles=angles)
+        angles = self.rng.uniform(0.0, math.pi, size=n) if sc.rotation and sc.flat_ratio < 1.0 \
+            else np.zeros(n)
+        if not sc.has_hopper:
+            self.place(np.column_stack([x, y]), angles=angles)
+            return
+        m = sc.n_particles - n          # hopper particles wait at the first slot (inactive)
+        park = np.broadcast_to(hopper_plant.inlet_slots(sc)[0], (m, 2))
+        self.place(np.vstack([np.column_stack([x, y]), park]),
+                   angles=np.concatenate([angles, np.zeros(m)]),
+                   active=np.arange(sc.n_particles) < n)
+        self.dump_into_hopper(m)
 
-    def place(self, positions, angles=None, velocities=None, angular_velocities=None) -> None:
+    def place(self, positions, angles=None, velocities=None, angular_velocities=None,
+              active=None) -> None:
         """Set an explicit state (trough frame, SI).  Contact history is cleared.
+
+        ``active`` (bool mask, default all): the particles put into the trough; the
+        others go outside the plant (their values are kept but not checked).  The
+        hopper is emptied (use :meth:`dump_into_hopper` after).
 
         The geometry is checked first: a particle whose centre is below the floor, or that
         overlaps the floor, an end wall or another particle by more than ``OVERLAP_LIMIT``
@@ -234,6 +317,12 @@ class Simulation:
             self._as_array("angular_velocities", angular_velocities, (n,))
         if not self.scene.rotation and np.any(omg != 0.0):
             raise ValueError("angular_velocities must be zero when the scene has rotation = false")
+        if active is None:
+            act = np.ones(n, dtype=bool)
+        else:
+            act = np.asarray(active)
+            if act.shape != (n,) or act.dtype != bool:
+                V.invalid("active", active, f"a boolean mask of shape ({n},)")
         st = self.world.state
         st[L.P_X], st[L.P_Y] = pos[:, 0], pos[:, 1]
         if self.scene.is_periodic:
@@ -242,16 +331,19 @@ class Simulation:
         st[L.P_VX], st[L.P_VY] = vel[:, 0], vel[:, 1]
         st[L.P_W] = omg
         st[L.P_UNWRAP] = pos[:, 0] - st[L.P_X]
-        st[L.P_ACTIVE] = 1.0
+        st[L.P_ACTIVE] = act.astype(float)
+        st[L.P_RESERVOIR] = 0.0
+        self.world.istate[L.I_RESERVOIR] = 0
         self.world.reset_history()
         self._dead = None
         self.world.istate[L.I_ERR] = 0
-        self._check_walls(pos, ang)
+        self._check_walls(pos[act], ang[act], np.flatnonzero(act))
         self._check_overlaps()
         self.reset_energy_ledger()
 
-    def _check_walls(self, pos: np.ndarray, ang: np.ndarray) -> None:
-        """``ValueError`` for a placed particle below the floor or into a wall."""
+    def _check_walls(self, pos: np.ndarray, ang: np.ndarray, index: np.ndarray) -> None:
+        """``ValueError`` for a placed particle below the floor or into a wall (``index``:
+        the particle numbers of the rows)."""
         sc = self.scene
         X, Y, _vx, _vy = self.vessel
         r, b = sc.major_radius, sc.minor_radius
@@ -266,15 +358,17 @@ class Simulation:
             where["the right wall"] = pos[:, 0] + half_w - (X + sc.trough_length)
         below = np.flatnonzero(pos[:, 1] < Y)
         if below.size:
-            i = int(below[0])
-            V.invalid(f"positions[{i}]", tuple(pos[i]), f"above the floor (y > {Y:.3g} m): "
+            k = int(below[0])
+            i = int(index[k])
+            V.invalid(f"positions[{i}]", tuple(pos[k]), f"above the floor (y > {Y:.3g} m): "
                       f"particle {i}'s centre is below it")
         for name, depth in where.items():
             bad = np.flatnonzero(depth > limit)
             if bad.size:
-                i = int(bad[0])
-                V.invalid(f"positions[{i}]", tuple(pos[i]),
-                          f"clear of {name}: particle {i} overlaps it by {depth[i]:.3g} m, more "
+                k = int(bad[0])
+                i = int(index[k])
+                V.invalid(f"positions[{i}]", tuple(pos[k]),
+                          f"clear of {name}: particle {i} overlaps it by {depth[k]:.3g} m, more "
                           f"than {OVERLAP_LIMIT:.0%} of its minor semi-axis ({limit:.3g} m)")
 
     def _check_overlaps(self) -> None:
@@ -290,7 +384,8 @@ class Simulation:
             w.istate[L.I_ERR] = 0
             w.reset_history()
             V.invalid("positions", f"<particle {i} at {tuple(self.positions[i])}>",
-                      f"a state without deep overlaps: particle {i} overlaps another particle "
+                      f"a state without deep overlaps: particle {i} overlaps another particle"
+                      + (" or the gate" if self.scene.has_hopper else "") + " "
                       f"by {ratio:.3g} of the minor semi-axis (at most {OVERLAP_LIMIT:g})")
         w.istate[L.I_ERR] = 0
 

@@ -50,6 +50,9 @@ def scene_parameters(scene: Scene, dt: float | None = None) -> tuple[np.ndarray,
     # a step must stay below skin/4 (see the stepper's rebuild rule)
     prm[L.K_SPEED_LIMIT] = min(SPEED_LIMIT, 0.25 * prm[L.K_SKIN] / prm[L.K_DT])
     prm[L.K_LENGTH] = scene.length
+    prm[L.K_INLET_GATE_X] = scene.gate_x
+    prm[L.K_INLET_GATE_H] = scene.gate_height
+    prm[L.K_INLET_INTERVAL] = scene.min_insertion_interval
     cfg = np.zeros(L.N_CFG, dtype=np.int64)
     cfg[L.C_NORMAL] = NORMAL_CODES[scene.normal_model]
     cfg[L.C_FRICTION] = FRICTION_CODES[scene.friction_model]
@@ -58,6 +61,7 @@ def scene_parameters(scene: Scene, dt: float | None = None) -> tuple[np.ndarray,
     cfg[L.C_RIGHT_END] = RIGHT_CODES[scene.right_end]
     cfg[L.C_MAX_ITER] = scene.contact_max_iter
     cfg[L.C_GUARD_EVERY] = GUARD_EVERY
+    cfg[L.C_LEFT_END] = L.LEFT_HOPPER if scene.has_hopper else L.LEFT_WALL
     return prm, cfg
 
 
@@ -80,8 +84,10 @@ class World:
         self.state[L.P_M] = scene.particle_mass
         self.state[L.P_I] = scene.particle_inertia
         self.state[L.P_ACTIVE] = 1.0
+        self.state[L.P_INSERT_TIME] = -1.0
         self.istate = np.zeros(L.N_ISTATE, dtype=np.int64)
         self.diag = np.zeros(L.N_DIAG)
+        self.diag[L.D_LAST_INSERT] = -1e300
         self.drive = np.zeros(L.N_DRIVE)
         n_heads = max(8 * n, 1024)
         self.istate[L.I_NCELLS_MAX] = n_heads
@@ -122,6 +128,7 @@ class World:
         self.istate[L.I_FORCES_VALID] = 0
         self.istate[L.I_FORCE_REBUILD] = 1
         self.state[L.P_XI_FLOOR:L.P_XI_RIGHT + 1] = 0.0
+        self.state[L.P_XI_GATE] = 0.0
         self.state[L.P_FX:L.P_TQ + 1] = 0.0
 
     def kernel_args(self):

@@ -36,7 +36,11 @@ P_COS, P_SIN = 23, 24               # cos and sin of P_TH, refreshed after every
 P_NCONTACT = 25                     # contacts (walls + particles) at the last force evaluation
 P_NCONTACT_PREV = 26                # max(1, contacts at the evaluation before): friction's mass splitting
 P_SPLIT_M, P_SPLIT_I = 27, 28       # P_NCONTACT_PREV / m (1/kg), / I (1/(kg m^2); 0 without rotation)
-N_PFIELD = 29
+P_RESERVOIR = 29                    # 1.0 while held in the hopper reservoir (then P_ACTIVE = 0.0)
+P_INSERT_TH = 30                    # angle (rad) the particle takes when the inlet inserts it (pre-drawn)
+P_INSERT_TIME = 31                  # time (s) of the particle's last insertion by the inlet (-1 = never)
+P_XI_GATE = 32                      # tangential history of the inlet gate contact (as PD_XI)
+N_PFIELD = 33
 
 # ---- per-pair history (rows of ``pdata``) ----
 PD_NX, PD_NY = 0, 1   # common normal of the last solve (unit vector), warm start
@@ -57,7 +61,9 @@ I_FORCES_VALID = 8  # 1 when P_FX.. hold the forces of the current state
 I_NCONTACT = 9      # particle-particle contacts at the last force evaluation
 I_NCELLS_MAX = 10   # number of cell heads available in ``cells``
 I_FORCE_REBUILD = 11  # 1 asks for a neighbour-list build on the next step
-N_ISTATE = 12
+I_RESERVOIR = 12    # particles held in the hopper reservoir (rows with P_RESERVOIR = 1)
+I_NINSERTED = 13    # particles the hopper inlet inserted so far
+N_ISTATE = 14
 
 ERR_NONE = 0
 ERR_NONFINITE = 1
@@ -82,7 +88,8 @@ D_WORK_ABS = 12     # integral of |power| from the vessel (J), scales the energy
 D_UNCONVERGED = 13  # solves that hit the iteration cap
 D_CONTACT_SUM = 14  # particle-particle contacts summed over force evaluations
 D_FORCE_EVALS = 15  # force evaluations (steps) counted in D_CONTACT_SUM
-N_DIAG = 16
+D_LAST_INSERT = 16  # time (s) of the hopper inlet's last insertion (-1e300 = none yet)
+N_DIAG = 17
 
 # ---- parameters ----
 K_K_PP, K_K_PW = 0, 1               # normal stiffness (N/m)
@@ -99,7 +106,10 @@ K_OVERLAP_LIMIT = 14                # allowed overlap / minor semi-axis
 K_SPEED_LIMIT = 15                  # speed beyond which the state is unstable (m/s)
 K_LENGTH = 16                       # cylinder length (m), Hertz line contact
 K_GATE = 17                         # x of a temporary retaining wall (m) used while settling; 0 = none
-N_PRM = 18
+K_INLET_GATE_X = 18                 # hopper inlet: x of the gate from the vessel's left end (m)
+K_INLET_GATE_H = 19                 # hopper inlet: gate height h_g, its lower edge above the floor (m)
+K_INLET_INTERVAL = 20               # hopper inlet: least time between two insertions (s)
+N_PRM = 21
 
 C_NORMAL = 0        # 0 linear spring-dashpot, 1 Hertz line contact
 C_FRICTION = 1      # 0 regularised Coulomb (implicit), 1 Cundall-Strack, 2 explicit Coulomb
@@ -108,12 +118,14 @@ C_LEFT_WALL = 3     # 1 left end wall present
 C_RIGHT_END = 4     # RIGHT_* code
 C_MAX_ITER = 5      # contact solve iteration cap
 C_GUARD_EVERY = 6   # steps between energy checks
-N_CFG = 7
+C_LEFT_END = 7      # LEFT_* code
+N_CFG = 8
 
 NORMAL_LINEAR, NORMAL_HERTZ = 0, 1
 FRICTION_COULOMB, FRICTION_CUNDALL_STRACK = 0, 1
 FRICTION_COULOMB_EXPLICIT = 2   # kernel-only: the explicit regularised Coulomb law (reference)
 RIGHT_WALL, RIGHT_OPEN, RIGHT_PERIODIC, RIGHT_RECIRCULATE = 0, 1, 2, 3
+LEFT_WALL, LEFT_HOPPER = 0, 1   # left end: the wall of C_LEFT_WALL; a hopper inlet (back wall + gate)
 
 # ---- drive schedule: a smooth ramp from (A0, F0, B0) to (A1, F1, B1) ----
 DR_T0 = 0       # ramp start time (s)

@@ -17,13 +17,15 @@ One step (dt from ``prm[K_DT]``):
      overflow can return and be retried;
   2. half kick with the stored forces, drift (velocity Verlet, symplectic);
      the dashpots see the half-step velocity extrapolated to the step's end;
-  3. boundaries: periodic wrap, discharge over an open end, re-feed;
-  4. new forces at the new positions with the half-step velocities;
+  3. boundaries: periodic wrap, discharge over an open end, re-feed; a hopper
+     inlet's insertion (:mod:`.inlet`);
+  4. new forces (a hopper inlet's gate after the walls and pairs) at the new positions with the half-step velocities;
   5. second half kick; work done by the vessel into the energy ledger;
   6. every ``cfg[C_GUARD_EVERY]`` steps and at the end of the call: energy balance check.
 Caching: numba keys a cached function on its own source file only, and the
 compiled ``advance_world`` embeds ``compute_forces`` and the force laws; a
 change to another kernel file needs a change here too (or a cleared cache).
+(Kernel files: contacts, forces, geometry, neighbors, drive, inlet, layout.)
 
 A failure (non-finite or runaway state, excessive overlap, energy created
 without a source) stops the call with ``istate[I_ERR]`` set; the Python layer
@@ -36,6 +38,7 @@ import numba as nb
 from .contacts import compute_forces  # noqa: F401  (public entry point, re-exported)
 from .drive import vessel_kinematics
 from .geometry import rotate_unit
+from .inlet import gate_forces, hopper_inlet
 from .layout import *  # noqa: F401,F403  (row and index names)
 from .neighbors import build_pairs
 
@@ -163,6 +166,7 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
     periodic_length = prm[K_TROUGH_LENGTH] if cfg[C_RIGHT_END] == RIGHT_PERIODIC else 0.0
     guard_every = cfg[C_GUARD_EVERY]
     act = state[P_ACTIVE]
+    hopper = cfg[C_LEFT_END] == LEFT_HOPPER
     istate[I_OVERFLOW] = 0
     if istate[I_ERR] != 0:
         return 0
@@ -181,6 +185,8 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             istate[I_FORCE_REBUILD] = 0
         vx0, vy0, vvx0, vvy0 = vessel_kinematics(diag[D_TIME], drive)
         compute_forces(state, pairs, pdata, istate, diag, prm, cfg, vx0, vy0, vvx0, vvy0, 0.0)
+        if hopper:
+            gate_forces(state, istate, diag, prm, cfg, vx0, vy0, vvx0, vvy0, 0.0)
         istate[I_FORCES_VALID] = 1
         if istate[I_ERR] != 0:
             return 0
@@ -236,8 +242,14 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
         diag[D_TIME] = t
         ves_x, ves_y, ves_vx, ves_vy = vessel_kinematics(t, drive)
         _apply_boundaries(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy)
+        if hopper:   # inlet (see .inlet): insertion, then the gate's forces after the others
+            k_in = hopper_inlet(state, istate, diag, prm, ves_x, ves_y, ves_vx, ves_vy)
+            if k_in >= 0:   # the energy it brings in, as a re-feed in the ledger
+                diag[D_E_REMOVED] -= particle_energy(state, k_in, prm[K_GX], prm[K_GY])
         power = compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx,
                                ves_vy, dt)
+        if hopper:
+            power += gate_forces(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy, dt)
         for i in range(n):
             if act[i] == 0.0:
                 continue

@@ -1,0 +1,1 @@
+"""Plant parts around the trough: the hopper inlet's reservoir (``hopper``)."""
