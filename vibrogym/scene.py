@@ -53,7 +53,10 @@ class Scene:
       from the reservoir enter the chute between the two, below h_g, whenever
       an insertion slot there is free, the reservoir is not empty and
       min_insertion_interval (s, >= 0; 1/interval is the maximum insertion
-      rate) has passed since the last insertion.  n_particles counts the
+      rate) has passed since the last insertion.  hopper_head (m, >= 0): the
+      slots reach this far above the gate's edge (material standing in the
+      hopper above the opening, held back by the gate, pressing the bed under
+      it); 0: the slots end at h_g.  n_particles counts the
       trough and the reservoir together; hopper_capacity (particles, None =
       n_particles) bounds the reservoir and hopper_fill (particles, None =
       hopper_capacity) is its initial content; the other n_particles -
@@ -101,6 +104,7 @@ class Scene:
     hopper_capacity: int | None = None
     hopper_fill: int | None = None
     min_insertion_interval: float = 0.01
+    hopper_head: float = 0.0
     name: str = "custom"
     description: str = ""
 
@@ -318,6 +322,7 @@ _RULES = {
     "hopper_capacity": ("optint", _nonneg, 'must be "auto" (None = n_particles) or an integer >= 0'),
     "hopper_fill": ("optint", _nonneg, 'must be "auto" (None = hopper_capacity) or an integer >= 0'),
     "min_insertion_interval": ("float", _nonneg, _num(">= 0 (s)")),
+    "hopper_head": ("float", _nonneg, _num(">= 0 (m)")),
     "name": ("str", None, "must be a string"),
     "description": ("str", None, "must be a string"),
 }

@@ -53,6 +53,7 @@ def scene_parameters(scene: Scene, dt: float | None = None) -> tuple[np.ndarray,
     prm[L.K_INLET_GATE_X] = scene.gate_x
     prm[L.K_INLET_GATE_H] = scene.gate_height
     prm[L.K_INLET_INTERVAL] = scene.min_insertion_interval
+    prm[L.K_INLET_HEAD] = scene.hopper_head
     cfg = np.zeros(L.N_CFG, dtype=np.int64)
     cfg[L.C_NORMAL] = NORMAL_CODES[scene.normal_model]
     cfg[L.C_FRICTION] = FRICTION_CODES[scene.friction_model]

@@ -20,15 +20,18 @@ the floor):
   bounding circle) in the chute between back wall and gate below h_g, at a pitch of
   at most 2 r s (s = ``SLOT_SPACING``): columns evenly from x = r s (a gap r (s - 1)
   from the back wall) to x_g - r s, rows evenly from y = r s (the same gap above the
-  floor) to y = h_g - r (the top slot touches the gate's edge height), so the whole
-  chute under h_g is covered however h_g and x_g compare with the particle size
+  floor) to y = h_g + head - r (the top slot touches the gate's edge height, or the
+  head ``prm[K_INLET_HEAD]`` above it: a hopper whose material stands that high above
+  the edge, held back by the plate, and presses the bed under it), so the whole
+  chute is covered however h_g and x_g compare with the particle size
   (:func:`slot_grid`, :func:`slot_centre`; neighbouring slots may overlap, which
-  only means that filling one blocks the other).  Every slot lies below h_g and
-  clear of the floor, the back wall and the plate.  The lowest ``MAX_SLOTS`` slots
+  only means that filling one blocks the other).  Every slot lies below h_g + head
+  and clear of the floor, the back wall and the plate.  The lowest ``MAX_SLOTS`` slots
   are used.
 
 Insertion rule (:func:`hopper_inlet`, once per step after the drift): "the bed
-under the gate is below h_g" means some slot is free, i.e. no active particle's
+under the gate is below h_g" (with a head: "the hopper's material stands below
+h_g + head") means some slot is free, i.e. no active particle's
 bounding circle overlaps it (|c_j - s| < r_j + r).  When a slot is free, the
 reservoir is not empty (``istate[I_RESERVOIR]`` > 0) and at least
 ``prm[K_INLET_INTERVAL]`` has passed since the last insertion, the reservoir
@@ -54,7 +57,8 @@ MAX_SLOTS = 64          # slots of one inlet (one bit each in the occupancy mask
 
 @nb.njit(cache=True, error_model="numpy")
 def slot_grid(gate_x, gate_h, r):
-    """Columns and rows of the insertion slots for particles of semi-major axis r (m)."""
+    """Columns and rows of the insertion slots for particles of semi-major axis r (m) in a
+    chute of width gate_x whose slots reach up to gate_h (m; the gate height plus the head)."""
     pitch = 2.0 * r * SLOT_SPACING
     span_x = max(gate_x - pitch, 0.0)
     span_y = max(gate_h - r - 0.5 * pitch, 0.0)
@@ -82,7 +86,7 @@ def slot_centre(k, n_cols, n_rows, gate_x, gate_h, r):
 def free_slot(state, prm, ves_x, ves_y, r):
     """Index of the lowest free insertion slot for a particle of semi-major axis r, or -1."""
     gate_x = prm[K_INLET_GATE_X]
-    gate_h = prm[K_INLET_GATE_H]
+    gate_h = prm[K_INLET_GATE_H] + prm[K_INLET_HEAD]     # the slots' top
     n_cols, n_rows = slot_grid(gate_x, gate_h, r)
     n_slots = min(n_cols * n_rows, MAX_SLOTS)
     if n_slots <= 0:
@@ -96,7 +100,7 @@ def free_slot(state, prm, ves_x, ves_y, r):
         reach = state[P_R, j] + r
         xj = state[P_X, j] - ves_x
         yj = state[P_Y, j] - ves_y
-        if xj >= gate_x + reach or yj >= gate_h + reach:   # cheap rejection: clear of the chute
+        if xj >= gate_x + reach or yj >= gate_h + reach:   # cheap rejection: clear of the slots
             continue
         for k in range(n_slots):
             sx, sy = slot_centre(k, n_cols, n_rows, gate_x, gate_h, r)
@@ -139,7 +143,7 @@ def hopper_inlet(state, istate, diag, prm, ves_x, ves_y, ves_vx, ves_vy):
     if k < 0:
         return -1
     gate_x = prm[K_INLET_GATE_X]
-    gate_h = prm[K_INLET_GATE_H]
+    gate_h = prm[K_INLET_GATE_H] + prm[K_INLET_HEAD]
     n_cols, n_rows = slot_grid(gate_x, gate_h, r)
     sx, sy = slot_centre(k, n_cols, n_rows, gate_x, gate_h, r)
     x_new = ves_x + sx

@@ -109,7 +109,8 @@ K_GATE = 17                         # x of a temporary retaining wall (m) used w
 K_INLET_GATE_X = 18                 # hopper inlet: x of the gate from the vessel's left end (m)
 K_INLET_GATE_H = 19                 # hopper inlet: gate height h_g, its lower edge above the floor (m)
 K_INLET_INTERVAL = 20               # hopper inlet: least time between two insertions (s)
-N_PRM = 21
+K_INLET_HEAD = 21                   # hopper inlet: height of the slots' top above the gate's edge (m)
+N_PRM = 22
 
 C_NORMAL = 0        # 0 linear spring-dashpot, 1 Hertz line contact
 C_FRICTION = 1      # 0 regularised Coulomb (implicit), 1 Cundall-Strack, 2 explicit Coulomb

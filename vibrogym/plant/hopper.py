@@ -89,9 +89,10 @@ def inlet_slots(scene: Scene) -> np.ndarray:
     """Centres (k, 2) of the insertion slots (m, from the left wall and the floor), in the
     order the inlet fills them."""
     r = scene.major_radius
-    n_cols, n_rows = slot_grid(scene.gate_x, scene.gate_height, r)
+    top = scene.gate_height + scene.hopper_head
+    n_cols, n_rows = slot_grid(scene.gate_x, top, r)
     count = min(n_cols * n_rows, MAX_SLOTS)
-    return np.array([slot_centre(k, n_cols, n_rows, scene.gate_x, scene.gate_height, r)
+    return np.array([slot_centre(k, n_cols, n_rows, scene.gate_x, top, r)
                      for k in range(count)])
 
 
@@ -140,7 +141,8 @@ def measure_choke_flow(sim, transient: float, duration: float, n_windows: int = 
     gate (x >= gate_x + 2r) and stay in the trough, and the bulk density rho_bulk =
     M / (w H L) on the bed between gate_x + 4r and trough_length - 4r (M its mass, w
     its width, H its mean height, :func:`bed_profile`).  Returns means and standard
-    errors (over windows) of the flow, V_m, rho_bulk, H, the estimate with h_g, the
+    errors (over windows) of the flow, V_m, rho_bulk, H, the bed height just after the
+    gate (the two diameters from gate_x, ``exit_bed_height``), the estimate with h_g, the
     ratio flow / estimate, the continuity check M/w * V_m, the windows' counts and
     the count trend (slope per window and its standard error, :func:`linear_trend`).
     """
@@ -165,10 +167,10 @@ def measure_choke_flow(sim, transient: float, duration: float, n_windows: int = 
     if freq > 0 and sub * freq >= 1.0:
         sub = round(sub * freq) / freq
     x_lo, x_hi = sc.gate_x + 4.0 * r, sc.trough_length - 4.0 * r
-    flows, counts, v_ms, rhos, heights, lams = [], [], [], [], [], []
+    flows, counts, v_ms, rhos, heights, lams, exits = [], [], [], [], [], [], []
     for _ in range(n_windows):
         n0, t0 = sim.n_discharged, sim.time
-        v_w, rho_w, h_w, lam_w = [], [], [], []
+        v_w, rho_w, h_w, lam_w, e_w = [], [], [], [], []
         for _s in range(sub_windows):
             before = snapshot(sim)
             downstream = before.x - before.vessel_x >= sc.gate_x + 2.0 * r
@@ -178,6 +180,7 @@ def measure_choke_flow(sim, transient: float, duration: float, n_windows: int = 
             v_w.append(conveying_velocity(masked, after))
             mass, h = bed_profile(sim, x_lo, x_hi)
             lam_w.append(mass / (x_hi - x_lo))
+            e_w.append(bed_profile(sim, sc.gate_x, sc.gate_x + 4.0 * r)[1])
             h_w.append(h)
             rho_w.append(mass / ((x_hi - x_lo) * h * sc.length) if h > 0 else math.nan)
         count = sim.n_discharged - n0
@@ -186,6 +189,7 @@ def measure_choke_flow(sim, transient: float, duration: float, n_windows: int = 
         v_ms.append(np.nanmean(v_w))
         rhos.append(np.nanmean(rho_w))
         heights.append(np.mean(h_w))
+        exits.append(np.mean(e_w))
         lams.append(np.mean(lam_w))
         sim.refill_hopper()
 
@@ -197,6 +201,7 @@ def measure_choke_flow(sim, transient: float, duration: float, n_windows: int = 
     v_m, v_err = mean_err(v_ms)
     rho, rho_err = mean_err(rhos)
     height, h_err = mean_err(heights)
+    exit_height, exit_err = mean_err(exits)
     lam, _lam_err = mean_err(lams)
     estimate = rho * sc.gate_height * sc.length * v_m
     est_err = estimate * math.hypot(rho_err / rho, v_err / v_m) if rho > 0 and v_m != 0 else math.nan
@@ -204,6 +209,7 @@ def measure_choke_flow(sim, transient: float, duration: float, n_windows: int = 
     return {"flow_kg_s": flow, "flow_stderr": flow_err, "conveying_velocity": v_m,
             "conveying_velocity_stderr": v_err, "rho_bulk": rho, "rho_bulk_stderr": rho_err,
             "bed_height": height, "bed_height_stderr": h_err, "gate_height": sc.gate_height,
+            "exit_bed_height": exit_height, "exit_bed_height_stderr": exit_err,
             "estimate_kg_s": estimate, "estimate_stderr": est_err,
             "ratio": flow / estimate if estimate else math.nan,
             "continuity_kg_s": lam * v_m, "window_s": window, "counts": counts,
