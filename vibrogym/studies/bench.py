@@ -8,7 +8,9 @@ timing.  Reported per case: particle-steps per second on one core, steps per
 second, the split of a step into broad phase / contact forces / integration
 (the first two timed separately on a snapshot of the state), contact-solve
 iterations, and for the batched kernel the throughput over B worlds on 1 and
-2 threads.  Dense rows: the environment's own bed (periodic scene, 40 particles, driven at
+2 threads.  Particle-steps count the particles in the trough only (``n_active``: the mean of the
+counts before and after the timed run): inactive particles (a hopper's reservoir,
+discharged ones) are skipped by every loop and cost next to nothing.  Dense rows: the environment's own bed (periodic scene, 40 particles, driven at
 throw number ~1, a = 0.05 mm), with ~2 particle contacts per particle instead of the
 bench bed's ~0.2.  Compile time is measured in fresh subprocesses with an empty and
 then a filled numba cache.  Timings are wall-clock on this machine; nothing
@@ -106,8 +108,29 @@ def measure_single(flat_ratio: float, n: int, particle_steps: float = 2e7) -> di
     return _measure(prepared_simulation(flat_ratio, n), flat_ratio, n, particle_steps)
 
 
+def measure_inactive(flat_ratio: float, n: int, n_inactive: int,
+                     particle_steps: float = 2e7) -> dict:
+    """The bench bed of ``n`` particles with ``n_inactive`` more held inactive (outside the
+    trough, as a hopper's reservoir): set against the plain bed's row, its particle-steps/s
+    (active particles) shows what inactive particles cost."""
+    base = prepared_simulation(flat_ratio, n)
+    scene = base.scene.replace(n_particles=n + n_inactive, name=f"{base.scene.name}+{n_inactive}")
+    sim = Simulation(scene, seed=0, settle=False)
+    park = np.zeros((n_inactive, 2))
+    sim.place(np.vstack([base.positions, park]),
+              angles=np.concatenate([base.angles, np.zeros(n_inactive)]),
+              velocities=np.vstack([base.velocities, park]),
+              angular_velocities=np.concatenate([base.angular_velocities, np.zeros(n_inactive)]),
+              active=np.arange(n + n_inactive) < n)
+    sim.set_drive(*DRIVE, ramp_time=0.0)
+    sim.advance(WARMUP_TIME)
+    return dict(_measure(sim, flat_ratio, n, particle_steps), bed="inactive",
+                n_inactive=n_inactive)
+
+
 def _measure(sim: Simulation, flat_ratio: float, n: int, particle_steps: float) -> dict:
     steps = max(200, int(particle_steps / n))
+    active_before = sim.n_in_trough
     before = sim.solver_stats()
     before_contacts = sim.world.diag[L.D_CONTACT_SUM]
     before_evals = sim.world.diag[L.D_FORCE_EVALS]
@@ -115,6 +138,9 @@ def _measure(sim: Simulation, flat_ratio: float, n: int, particle_steps: float) 
     sim.step(steps)
     wall = time.perf_counter() - t0
     after = sim.solver_stats()
+    # particle-steps count the particles in the trough only (inactive ones -- a hopper's
+    # reservoir, discharged ones -- cost nothing); the mean of the counts before and after
+    n_act = max(0.5 * (active_before + sim.n_in_trough), 1.0)
     # split on a snapshot: contact forces (walls + pairs) and one neighbour-list build
     w = sim.world
     c = _copies(w)
@@ -140,8 +166,9 @@ def _measure(sim: Simulation, flat_ratio: float, n: int, particle_steps: float) 
     solves = w.diag[L.D_SOLVES]
     return {
         "flat_ratio": flat_ratio, "n": n, "steps": steps, "wall_s": wall,
-        "particle_steps_per_s": n * steps / wall, "steps_per_s": steps / wall,
-        "ns_per_particle_step": 1e9 * t_step / n,
+        "n_active": n_act,
+        "particle_steps_per_s": n_act * steps / wall, "steps_per_s": steps / wall,
+        "ns_per_particle_step": 1e9 * t_step / n_act,
         "share_broad_phase": broad / t_step,
         "share_contact": min(t_forces / t_step, 1.0),
         "share_integration": max(0.0, 1.0 - broad / t_step - t_forces / t_step),
@@ -149,8 +176,8 @@ def _measure(sim: Simulation, flat_ratio: float, n: int, particle_steps: float) 
         "mean_iterations": float(w.diag[L.D_ITER_SUM] / solves) if solves else 0.0,
         "max_iterations": int(w.diag[L.D_ITER_MAX]),
         "contacts_per_particle": 2.0 * (w.diag[L.D_CONTACT_SUM] - before_contacts)
-        / max(w.diag[L.D_FORCE_EVALS] - before_evals, 1.0) / n,
-        "pairs_per_particle": after["pairs"] / n,
+        / max(w.diag[L.D_FORCE_EVALS] - before_evals, 1.0) / n_act,
+        "pairs_per_particle": after["pairs"] / n_act,
     }
 
 
@@ -163,14 +190,16 @@ def measure_batch(n_worlds: int, threads: int, flat_ratio: float = 0.64, n: int 
     nb.set_num_threads(min(threads, nb.config.NUMBA_NUM_THREADS))
     try:
         batch.step(10)        # compile / warm
+        active_before = sum(s.n_in_trough for s in sims)
         t0 = time.perf_counter()
         batch.step(steps)
         wall = time.perf_counter() - t0
+        n_act = 0.5 * (active_before + sum(s.n_in_trough for s in sims))   # active only
     finally:
         nb.set_num_threads(old)
     return {"worlds": n_worlds, "threads": threads, "flat_ratio": flat_ratio, "n": n,
-            "steps": steps, "wall_s": wall,
-            "particle_steps_per_s": n_worlds * n * steps / wall}
+            "steps": steps, "wall_s": wall, "n_active": n_act,
+            "particle_steps_per_s": n_act * steps / wall}
 
 
 _COMPILE_PROBE = """
@@ -216,14 +245,17 @@ def machine_info() -> dict:
 
 def run_benchmark(flat_ratios=(1.0, 0.81, 0.64), counts=(105, 420, 1680, 6720),
                   batch_worlds=(1, 2, 8, 32), threads=(1, 2), compile_time=True,
-                  particle_steps=2e7, progress=True, dense=(1.0, 0.81)) -> dict:
+                  particle_steps=2e7, progress=True, dense=(1.0, 0.81),
+                  inactive=((0.81, 105, 420),)) -> dict:
     """The whole benchmark as a dict (see the module docstring); ``dense``: flat ratios of
-    the dense environment-bed rows (``measure_dense``)."""
+    the dense environment-bed rows (``measure_dense``); ``inactive``: (p, n, n_inactive)
+    of the rows with inactive particles (``measure_inactive``)."""
     cases = [(p, n) for p in flat_ratios for n in counts]
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(cases) + len(dense) + len(batch_worlds) * len(threads),
+        bar = tqdm(total=len(cases) + len(dense) + len(inactive)
+                   + len(batch_worlds) * len(threads),
                    desc="bench", unit="case")
     result = {"machine": machine_info(), "single": [], "dense": [], "batch": []}
     for p, n in cases:
@@ -232,6 +264,10 @@ def run_benchmark(flat_ratios=(1.0, 0.81, 0.64), counts=(105, 420, 1680, 6720),
             bar.update()
     for p in dense:
         result["dense"].append(measure_dense(p, particle_steps))
+        if bar:
+            bar.update()
+    for p, n, extra in inactive:
+        result.setdefault("inactive", []).append(measure_inactive(p, n, extra, particle_steps))
         if bar:
             bar.update()
     for b in batch_worlds:
@@ -265,6 +301,14 @@ def format_markdown(result: dict) -> str:
                      f"{100 * r['share_integration']:.0f} % | {r['steps_per_rebuild']:.0f} | "
                      f"{r['mean_iterations']:.2f} / {r['max_iterations']} | "
                      f"{r['contacts_per_particle']:.2f} |")
+    if result.get("inactive"):
+        lines += ["", "Inactive particles (held outside the trough, as a hopper's reservoir): "
+                  "particle-steps count the active ones:", "",
+                  "| p | active n | inactive | particle-steps/s (1 core) | ns per particle-step |",
+                  "|---|---|---|---|---|"]
+        for r in result["inactive"]:
+            lines.append(f"| {r['flat_ratio']:g} | {r['n']} | {r['n_inactive']} | "
+                         f"{r['particle_steps_per_s']:.3g} | {r['ns_per_particle_step']:.0f} |")
     if result["batch"]:
         lines += ["", "Batched kernel (p = 0.64, n = 105 per world):", "",
                   "| worlds B | threads | particle-steps/s (all worlds) |", "|---|---|---|"]
