@@ -4,6 +4,7 @@
     python benchmarks/hopper_flow.py --soft           # contacts 100x softer (dt 10x larger), ~30 s
     python benchmarks/hopper_flow.py --gate-diameters 2 3 4 --json out.json
     python benchmarks/hopper_flow.py --head-diameters 0   # slots end at h_g (no head)
+    python benchmarks/hopper_flow.py --plot docs/hopper_feeder.png   # + the flow pattern
 
 The ``feeder`` scene (envs/feeder.toml: p = 0.81, hopper and gate h_g = 3 diameters at
 the left end with material 2 diameters above the gate's edge, open right end, 0.2 m
@@ -31,7 +32,8 @@ from vibrogym.plant.hopper import measure_choke_flow
 
 
 def run(gate_diameters: float, soft: bool, drive, transient: float, duration: float,
-        n_windows: int, seed: int, head_diameters: float | None = None) -> dict:
+        n_windows: int, seed: int, head_diameters: float | None = None,
+        plot: str | None = None) -> dict:
     scene = vg.load_scene("feeder")
     d = 2.0 * scene.major_radius
     if head_diameters is None:
@@ -44,6 +46,10 @@ def run(gate_diameters: float, soft: bool, drive, transient: float, duration: fl
     sim = vg.Simulation(scene, seed=seed)
     sim.set_drive(*drive)
     res = measure_choke_flow(sim, transient=transient, duration=duration, n_windows=n_windows)
+    if plot:
+        from vibrogym.picture import save_flow_pattern
+        save_flow_pattern(sim, plot, title=f"feeder, h_g = {gate_diameters:g} d, head "
+                          f"{head_diameters:g} d, t = {sim.time:.1f} s (steady choke flow)")
     res.update(gate_diameters=gate_diameters, head_diameters=head_diameters, soft=soft, drive=list(drive), seed=seed,
                dt=sim.dt, wall_s=time.perf_counter() - t0, particle_mass=scene.particle_mass)
     return res
@@ -83,12 +89,13 @@ def main(argv=None) -> int:
     ap.add_argument("--windows", type=int, default=8, help="windows of the duration (default 8)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write all results to this JSON file")
+    ap.add_argument("--plot", help="flow-pattern PNG of the first gate height at the end")
     args = ap.parse_args(argv)
     drive = (args.amplitude, args.frequency, args.angle)
     results = []
     for g in args.gate_diameters:
         res = run(g, args.soft, drive, args.transient, args.duration, args.windows, args.seed,
-                  args.head_diameters)
+                  args.head_diameters, plot=args.plot if not results else None)
         print(report(res), flush=True)
         results.append(res)
     if args.json:

@@ -219,3 +219,30 @@ def test_choke_fed_flow_becomes_steady():
     assert res["flow_kg_s"] < 0.5 * res["max_insertion_rate_kg_s"]
     assert res["conveying_velocity"] > 0 and res["rho_bulk"] > 0
     assert 0.3 < res["ratio"] < 3.0
+
+
+def test_gate_edge_depth_is_the_point_to_boundary_distance():
+    """The edge contact (ellipse vs a 1 nm disk) gives the depth of an interior point:
+    its distance to the ellipse boundary (brute force over 20000 boundary points)."""
+    from vibrogym.dem.geometry import pair_contact_cs
+    from vibrogym.dem.inlet import EDGE_RADIUS
+    rng = np.random.default_rng(1)
+    r, b = 0.005, 0.005 * 0.64
+    s = np.linspace(0.0, 2.0 * np.pi, 20000, endpoint=False)
+    for _ in range(20):
+        th = rng.uniform(0.0, np.pi)
+        c, si = np.cos(th), np.sin(th)
+        # an interior point near the boundary (depth up to ~0.2 b), as in a contact
+        u = rng.uniform(0.0, 2.0 * np.pi)
+        k = rng.uniform(0.8, 1.0)
+        px, py = k * r * np.cos(u), k * b * np.sin(u)
+        dx, dy = c * px - si * py, si * px + c * py
+        bx = c * r * np.cos(s) - si * b * np.sin(s)
+        by = si * r * np.cos(s) + c * b * np.sin(s)
+        depth = np.min(np.hypot(bx - dx, by - dy))
+        overlap, nx, ny, ax, ay, _it, _fb, conv = pair_contact_cs(
+            dx, dy, c, si, r, b, 1.0, 0.0, EDGE_RADIUS, EDGE_RADIUS, 1.0, 0.0, False, 1e-9, 20)
+        assert conv
+        assert overlap == pytest.approx(depth + EDGE_RADIUS, abs=1e-8)
+        # the contact point lies between the point and the boundary along the normal
+        assert np.hypot(ax - dx, ay - dy) == pytest.approx(0.5 * overlap, abs=1e-8)

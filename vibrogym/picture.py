@@ -95,7 +95,8 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
     them by speed relative to the vessel (colour bar in mm/s), ``"none"``
     draws them in one colour.  The floor is drawn at the vessel's current
     height from its left end to the right end, with a left wall when
-    ``scene.left_wall`` and a right wall when ``scene.right_end == "wall"``;
+    ``scene.left_wall`` and a right wall when ``scene.right_end == "wall"``, and a
+    hopper inlet's gate (from its edge at ``gate_height`` up) when ``left_end = "hopper"``;
     a periodic scene shows its period boundaries x = 0 and x = trough_length
     dashed.  Axes are in mm with equal aspect.  Returns ``ax``.
     """
@@ -125,6 +126,11 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
         ax.plot([xw * MM] * 2, [Y_mm, Y_mm + wall_h], color=_WALL, lw=2.0, zorder=1)
     for xb in geo.period_marks:
         ax.plot([xb * MM] * 2, [Y_mm, Y_mm + wall_h], color="0.5", lw=1.0, ls="--", zorder=1)
+    if sc.has_hopper:   # the inlet's gate: a plate from its edge at gate_height upwards
+        xg = (geo.vessel_x + sc.gate_x) * MM
+        y_edge = Y_mm + sc.gate_height * MM
+        ax.plot([xg, xg], [y_edge, max(Y_mm + wall_h, y_edge + 2.0 * r_mm)], color=_WALL,
+                lw=2.0, zorder=1)
 
     # ---- particles
     patches = [Ellipse((x, y), width=w, height=h, angle=a) for (x, y), a in zip(pos, ang)]
