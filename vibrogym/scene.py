@@ -343,7 +343,7 @@ def scenes_dir() -> Path:
     checkout (so a checkout's scenes match its code even when another checkout is the
     installed one), else the installed package ``vibrogym.scenes``."""
     beside = Path(__file__).resolve().parent.parent / "envs"
-    if beside.is_dir() and any(beside.glob("*.toml")):
+    if (beside / "paper.toml").is_file() and (beside.parent / "pyproject.toml").is_file():
         return beside
     try:
         from importlib.resources import files
