@@ -296,7 +296,7 @@ class Simulation:
                    active=np.arange(sc.n_particles) < n)
         self.dump_into_hopper(m)
 
-    def place(self, positions, angles=None, velocities=None, angular_velocities=None,
+    def place(self, positions, angles=None, velocities=None, angular_velocities=None, *,
               active=None) -> None:
         """Set an explicit state (trough frame, SI).  Contact history is cleared.
 
