@@ -20,9 +20,10 @@ from .world import OVERLAP_LIMIT
 __all__ = ["check_walls", "check_overlaps", "check_can_rest"]
 
 
-def check_walls(sim, pos: np.ndarray, ang: np.ndarray) -> None:
-    """``ValueError`` for a placed particle (centres ``pos``, angles ``ang``) below the floor
-    of ``sim`` or into one of its end walls beyond ``OVERLAP_LIMIT``."""
+def check_walls(sim, pos: np.ndarray, ang: np.ndarray, index: np.ndarray) -> None:
+    """``ValueError`` for a placed particle (centres ``pos``, angles ``ang``; ``index``: the
+    particle numbers of the rows) below the floor of ``sim`` or into one of its end walls
+    beyond ``OVERLAP_LIMIT``."""
     sc = sim.scene
     X, Y, _vx, _vy = sim.vessel
     r, b = sc.major_radius, sc.minor_radius
@@ -37,15 +38,17 @@ def check_walls(sim, pos: np.ndarray, ang: np.ndarray) -> None:
         where["the right wall"] = pos[:, 0] + half_w - (X + sc.trough_length)
     below = np.flatnonzero(pos[:, 1] < Y)
     if below.size:
-        i = int(below[0])
-        V.invalid(f"positions[{i}]", tuple(pos[i]), f"above the floor (y > {Y:.3g} m): "
+        k = int(below[0])
+        i = int(index[k])
+        V.invalid(f"positions[{i}]", tuple(pos[k]), f"above the floor (y > {Y:.3g} m): "
                   f"particle {i}'s centre is below it")
     for name, depth in where.items():
         bad = np.flatnonzero(depth > limit)
         if bad.size:
-            i = int(bad[0])
-            V.invalid(f"positions[{i}]", tuple(pos[i]),
-                      f"clear of {name}: particle {i} overlaps it by {depth[i]:.3g} m, more "
+            k = int(bad[0])
+            i = int(index[k])
+            V.invalid(f"positions[{i}]", tuple(pos[k]),
+                      f"clear of {name}: particle {i} overlaps it by {depth[k]:.3g} m, more "
                       f"than {OVERLAP_LIMIT:.0%} of its minor semi-axis ({limit:.3g} m)")
 
 
@@ -63,7 +66,8 @@ def check_overlaps(sim) -> None:
         w.istate[L.I_ERR] = 0
         w.reset_history()
         V.invalid("positions", f"<particle {i} at {tuple(sim.positions[i])}>",
-                  f"a state without deep overlaps: particle {i} overlaps another particle "
+                  f"a state without deep overlaps: particle {i} overlaps another particle"
+                  + (" or the gate" if sim.scene.has_hopper else "") + " "
                   f"by {ratio:.3g} of the minor semi-axis (at most {OVERLAP_LIMIT:g})")
     w.istate[L.I_ERR] = 0
 

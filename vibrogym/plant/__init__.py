@@ -15,8 +15,11 @@ simulation's arrays and events (SI units: kg, s, m, Hz).  Parts:
 * :mod:`.sensors` -- **plant sensors** (laser height, camera height profile, surface
   velocity, tray amplitude) and the instrument model (noise, delay, quantisation,
   dropout) between the true value and the observation.
-* hopper and gate inlet (B2) and the resonant drive (B3): see ``research/control_tasks.md``;
-  the ledger's ``n_hopper`` argument and :meth:`MassLedger.refill` are the hopper's hooks.
+* :mod:`.hopper` -- the **hopper inlet**'s reservoir (design building block B2; the kernel
+  side is :mod:`vibrogym.dem.inlet`): dumps, refills, level, and the choke-flow
+  measurement (docs/hopper.md).  The ledger's ``n_hopper`` argument and
+  :meth:`MassLedger.refill` are its hooks into the env's mass balance.
+* the resonant drive (B3): see ``research/control_tasks.md`` (not yet).
 
 The environments (:mod:`vibrogym.env`) own one scale and one ledger per episode and
 advance them once per control interval (:mod:`vibrogym.env.task`).
