@@ -11,8 +11,10 @@ Public API (see DESIGN.md, "Public contract")::
 from .errors import PileNotSettledWarning, SimulationUnstable
 from .scene import Scene, available_scenes, load_scene
 from .simulation import MeasureResult, PileStats, Simulation
+from .batch import EnsembleResult, measure_ensemble
 
 __all__ = ["Scene", "load_scene", "available_scenes", "Simulation", "MeasureResult", "PileStats",
-           "SimulationUnstable", "PileNotSettledWarning"]
+           "SimulationUnstable", "PileNotSettledWarning",
+           "measure_ensemble", "EnsembleResult"]
 __version__ = "0.1.0"
 from .env import registration as _registration  # noqa: F401,E402  (registers the Gymnasium envs)

@@ -26,7 +26,7 @@ from .drive_rules import DEFAULT_RAMP_TIME, MIN_STEPS_PER_PERIOD, check_angle_de
 from .dem.drive import drive_phase, drive_values, vessel_kinematics
 from .dem.stepper import advance_world, mechanical_energy
 from .errors import PileNotSettledWarning, SimulationUnstable
-from .measurement import conveying_velocity, snapshot
+from .measurement import conveying_velocity, mean_stderr, snapshot
 from .scene import Scene
 from .world import OVERLAP_LIMIT, World
 from . import validation as V
@@ -63,25 +63,95 @@ class MeasureResult:
 
     ``conveying_velocity`` is eq. (15): the mean over the particles in the
     trough for the whole window of their x displacement per second (m/s).
-    Its uncertainty is the standard error of the sub-window means.
+
+    ``conveying_velocity_stderr`` (m/s) is the standard error of this run's V_m as an
+    estimate of the long-run time average of *this pile* (this seed, from the state the
+    window starts in): from the series of per-drive-period V_m values
+    (``sample_velocities``), whose correlation in time is taken into account by the
+    integrated autocorrelation time (Geyer's initial monotone sequence,
+    :func:`vibrogym.measurement.mean_stderr`): stderr = sqrt(s^2 tau / n).  It does
+    **not** contain the pile-to-pile spread: two piles of the same scene built from
+    different seeds can keep different V_m for far longer than a measuring window (on the
+    periodic bed the seed spread is 2-4x this stderr even after 20 s; docs/uncertainty.md).
+    For an error bar that covers a rerun with another seed, use
+    :func:`vibrogym.measure_ensemble` (the spread over seeds).  ``effective_samples`` =
+    n / tau; below ~10 the stderr is rough and biased low (the run is short compared with
+    its own correlation time).  NaN when fewer than 2 samples were taken.
     """
     conveying_velocity: float            # m/s
-    conveying_velocity_stderr: float     # m/s
-    window_velocities: np.ndarray        # m/s, V_m of each sub-window
+    conveying_velocity_stderr: float     # m/s, see the class docstring
+    window_velocities: np.ndarray        # m/s, V_m of each of the n_windows sub-windows
     duration: float                      # s
     n_measured: int                      # particles in the trough for the whole window
     n_discharged: int                    # particles discharged during the window
     stats: PileStats                     # at the end of the window
     steps: int
+    sample_velocities: np.ndarray = None  # m/s, V_m of each drive period (the stderr's series)
+    sample_time: float = math.nan         # s, duration of one sample (one drive period)
+    autocorrelation_time: float = math.nan   # s, integrated autocorrelation time of the samples
+    effective_samples: float = math.nan      # samples / autocorrelation time (in samples)
 
     def to_dict(self) -> dict:
         out = {"conveying_velocity": self.conveying_velocity,
                "conveying_velocity_stderr": self.conveying_velocity_stderr,
+               "stderr_method": STDERR_METHOD,
+               "effective_samples": self.effective_samples,
+               "autocorrelation_time": self.autocorrelation_time,
                "window_velocities": [float(v) for v in self.window_velocities],
                "duration": self.duration, "n_measured": self.n_measured,
                "n_discharged": self.n_discharged, "steps": self.steps}
         out.update({f"pile_{k}": v for k, v in self.stats.__dict__.items()})
         return out
+
+
+STDERR_METHOD = ("per-period V_m series, integrated autocorrelation time (Geyer initial monotone "
+                 "sequence); within this pile, pile-to-pile spread not included")
+
+
+def measure_schedule(duration: float, n_windows: int, frequency: float, dt: float) -> list[int]:
+    """Step counts of the samples of a measuring window (one definition for
+    :meth:`Simulation.measure` and :func:`vibrogym.measure_ensemble`).
+
+    The window is ``n_windows`` sub-windows of whole drive periods (each rounded to whole
+    steps); each sub-window is cut into its periods, boundaries rounded to whole steps, so
+    the samples are the drive periods (or the sub-windows, when one is shorter than a
+    period or the frequency is 0).  Returns the ``n_windows * k`` step counts; every
+    ``k``-th boundary is a sub-window boundary (``k = len(result) // n_windows``).
+    """
+    sub = duration / n_windows
+    periods = 1
+    if frequency > 0 and sub * frequency >= 1.0:
+        periods = int(round(sub * frequency))
+        sub = periods / frequency
+    steps_per = max(1, int(round(sub / dt)))
+    periods = min(periods, steps_per)
+    cuts = [int(round(j * steps_per / periods)) for j in range(periods + 1)]
+    chunk = [b - a for a, b in zip(cuts[:-1], cuts[1:])]
+    return chunk * n_windows
+
+
+def measure_result(snaps, n_windows: int, stats: PileStats, steps: int) -> MeasureResult:
+    """The :class:`MeasureResult` of the snapshots taken at the boundaries of
+    :func:`measure_schedule` (``snaps[0]`` at the start)."""
+    per = (len(snaps) - 1) // n_windows
+    wsnaps = snaps[::per]
+    window_v = np.array([conveying_velocity(a, b) for a, b in zip(wsnaps[:-1], wsnaps[1:])])
+    first, last = snaps[0], snaps[-1]
+    v_m = conveying_velocity(first, last)
+    keep = first.active & last.active
+    span = last.time - first.time
+    if keep.any():
+        samples = np.array([float(np.mean(b.x[keep] - a.x[keep])) / (b.time - a.time)
+                            for a, b in zip(snaps[:-1], snaps[1:])])
+    else:
+        samples = np.full(len(snaps) - 1, math.nan)
+    _mean, stderr, tau = mean_stderr(samples)
+    sample_time = span / max(len(samples), 1)
+    return MeasureResult(v_m, stderr, window_v, span, int(keep.sum()),
+                         last.n_discharged - first.n_discharged, stats, steps,
+                         sample_velocities=samples, sample_time=sample_time,
+                         autocorrelation_time=tau * sample_time,
+                         effective_samples=len(samples) / tau if tau > 0 else math.nan)
 
 
 class Simulation:
@@ -501,33 +571,26 @@ class Simulation:
         The window is split into ``n_windows`` sub-windows; each is rounded to
         whole periods of the current drive so the vessel's oscillation does
         not bias the displacement.  V_m averages over the particles that stay
-        in the trough for the whole window.
+        in the trough for the whole window.  Its standard error comes from the series of
+        per-period V_m values with their autocorrelation (:class:`MeasureResult`): the
+        uncertainty within this pile, not the spread over piles (seeds); for that use
+        :func:`vibrogym.measure_ensemble`.
         """
         duration = V.number("duration", duration, "a finite number > 0 (s)", lambda v: v > 0)
         n_windows = V.integer("n_windows", n_windows, "an integer >= 1", lambda v: v >= 1)
         _a, freq, _b = self.drive
-        sub = duration / n_windows
-        if freq > 0 and sub * freq >= 1.0:
-            sub = round(sub * freq) / freq
-        steps_per = max(1, int(round(sub / self.dt)))
+        chunks = measure_schedule(duration, n_windows, freq, self.dt)
         snaps = [snapshot(self)]
         total_steps = 0
         bar = None
         if progress:
             from tqdm import tqdm
-            bar = tqdm(total=n_windows * steps_per, unit="step", unit_scale=True, desc="measuring")
-        for _ in range(n_windows):
-            total_steps += self.step(steps_per, progress=False)
+            bar = tqdm(total=sum(chunks), unit="step", unit_scale=True, desc="measuring")
+        for n in chunks:
+            total_steps += self.step(n, progress=False)
             if bar is not None:
-                bar.update(steps_per)
+                bar.update(n)
             snaps.append(snapshot(self))
         if bar is not None:
             bar.close()
-        window_v = np.array([conveying_velocity(a, b) for a, b in zip(snaps[:-1], snaps[1:])])
-        v_m = conveying_velocity(snaps[0], snaps[-1])
-        keep = snaps[0].active & snaps[-1].active
-        span = snaps[-1].time - snaps[0].time
-        stderr = float(np.std(window_v, ddof=1) / math.sqrt(n_windows)) if n_windows > 1 else math.nan
-        return MeasureResult(v_m, stderr, window_v, span, int(keep.sum()),
-                             snaps[-1].n_discharged - snaps[0].n_discharged, self.stats(),
-                             total_steps)
+        return measure_result(snaps, n_windows, self.stats(), total_steps)
