@@ -103,3 +103,33 @@ def test_ensemble_rejects_bad_input_before_simulating(fast_periodic, kw, word):
     args.update(kw)
     with pytest.raises(ValueError, match=word):
         vg.measure_ensemble(fast_periodic, **args)
+
+
+def _cli(*args):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    repo = Path(__file__).resolve().parent.parent
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(repo) + os.pathsep + env.get("PYTHONPATH", "")
+    return subprocess.run([sys.executable, "-m", "vibrogym", "run", "--scene", "periodic",
+                           "--fidelity", "fast", "--amplitude", "2e-4", "--duration", "0.1",
+                           "--settle", "0.05", *args], cwd=repo, env=env, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_cli_reports_the_new_stderr_and_the_ensemble():
+    import json
+    one = _cli("--json")
+    assert one.returncode == 0, one.stderr
+    single = json.loads(one.stdout)
+    assert single["effective_samples"] > 0 and "autocorrelation" in single["stderr_method"]
+    two = _cli("--json", "--seeds", "2")
+    assert two.returncode == 0, two.stderr
+    ens = json.loads(two.stdout)
+    assert ens["seeds"] == [0, 1] and ens["velocities"][0] == single["conveying_velocity"]
+    assert ens["conveying_velocity_stderr"] == pytest.approx(
+        abs(ens["velocities"][0] - ens["velocities"][1]) / 2)   # sd / sqrt(2) of two values
+    bad = _cli("--seeds", "2", "--plot", "x.png")
+    assert bad.returncode == 2 and "--plot" in bad.stderr

@@ -144,6 +144,7 @@ class EnsembleResult:
     runs: tuple                        # MeasureResult of each seed (stderr: within its pile)
     settle: float                      # s of driving before the window
     duration: float                    # s, measured window (whole periods, whole steps)
+    dt: float                          # s, time step of every world
     wall_time_s: float                 # s, building + settling + driving + measuring
 
     @property
@@ -165,7 +166,7 @@ class EnsembleResult:
                 "seeds": [int(s) for s in self.seeds],
                 "velocities": [float(v) for v in self.velocities],
                 "run_stderrs": [float(r.conveying_velocity_stderr) for r in self.runs],
-                "settle": self.settle, "duration": self.duration,
+                "settle": self.settle, "duration": self.duration, "dt": self.dt,
                 "wall_time_s": self.wall_time_s}
 
 
@@ -217,5 +218,5 @@ def measure_ensemble(scene, seeds, drive, settle: float = 0.5, duration: float =
     within2 = float(np.mean([r.conveying_velocity_stderr ** 2 for r in runs]))
     pile = math.sqrt(max(spread ** 2 - within2, 0.0)) if math.isfinite(within2) else math.nan
     return EnsembleResult(float(np.mean(v)), spread / math.sqrt(n) if n > 1 else math.nan,
-                          spread, pile, seeds, v, runs, settle, runs[0].duration,
+                          spread, pile, seeds, v, runs, settle, runs[0].duration, sims[0].dt,
                           time.perf_counter() - t0)

@@ -133,6 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--settle", type=float, default=0.5,
                      help="simulated s of driving before measuring (default: 0.5)")
     run.add_argument("--seed", type=int, default=0, help="random seed of the pile (default: 0)")
+    run.add_argument("--seeds", type=int, default=1, metavar="N",
+                     help="measure N piles (seeds --seed ... --seed+N-1) in one batched run and "
+                          "report their mean +- the standard error over seeds, the error bar "
+                          "that covers reruns with other seeds (default: 1, a single run, "
+                          "whose +- covers only its own pile; docs/uncertainty.md)")
     run.add_argument("--set", dest="overrides", action="append", default=[],
                      metavar="KEY=VALUE",
                      help="override a scene field (TOML value), repeatable, "
@@ -297,6 +302,10 @@ def _cmd_run(args) -> int:
     duration = number("duration", args.duration, "a finite number > 0 (s)", lambda v: v > 0)
     settle = number("settle", args.settle, "a finite number >= 0 (s)", lambda v: v >= 0)
     integer("seed", args.seed, "a non-negative integer", lambda v: v >= 0)
+    n_seeds = integer("seeds", args.seeds, "an integer >= 1", lambda v: v >= 1)
+    if n_seeds > 1 and args.plot:
+        invalid("--plot", args.plot, "left out with --seeds > 1 (it draws one pile: use "
+                "--seed)")
     plot = args.plot and check_output("--plot", args.plot, PLOT_SUFFIXES)
     overrides = parse_overrides(args.overrides)
     from .fidelity import load_fidelity
@@ -304,6 +313,10 @@ def _cmd_run(args) -> int:
     scene = load_fidelity(args.fidelity).apply(scene)     # explicit --set values win
     if overrides:
         scene = scene.replace(**overrides)
+
+    if n_seeds > 1:
+        return _run_ensemble(args, scene, (amplitude, frequency, angle), settle, duration,
+                             overrides)
 
     # --- simulate
     t0 = time.perf_counter()
@@ -348,6 +361,40 @@ def _cmd_run(args) -> int:
     return _write_outputs([(f"--plot {plot}", write_plot)])
 
 
+def _run_ensemble(args, scene, drive, settle, duration, overrides) -> int:
+    """``vibrogym run --seeds N``: :func:`vibrogym.measure_ensemble` over N seeds."""
+    from .batch import measure_ensemble
+    seeds = list(range(args.seed, args.seed + args.seeds))
+    ens = measure_ensemble(scene, seeds, drive, settle=settle, duration=duration)
+    amplitude, frequency, angle = drive
+    report = ens.to_dict()
+    report.update({"scene": scene.name, "fidelity": args.fidelity,
+                   "flat_ratio": scene.flat_ratio, "n_particles": scene.n_particles,
+                   "amplitude": amplitude, "frequency": frequency, "period": 1.0 / frequency,
+                   "angle_deg": angle, "seed": args.seed, "overrides": overrides,
+                   "n_measured": [r.n_measured for r in ens.runs],
+                   "n_discharged": [r.n_discharged for r in ens.runs],
+                   "dt": ens.dt, "steps": ens.runs[0].steps,
+                   "scene_params": scene.to_dict()})
+    if args.json:
+        print(json_text(report), flush=True)
+        return EXIT_OK
+    mm = 1e3
+    print("\n".join([
+        f"scene            {scene.name}  (n = {scene.n_particles}, flat ratio p = "
+        f"{scene.flat_ratio:g})",
+        f"drive            A = {amplitude * mm:g} mm, f = {frequency:g} Hz, beta = {angle:g} deg",
+        f"seeds            {seeds[0]} ... {seeds[-1]} ({len(seeds)} piles, {ens.duration:.3g} s "
+        f"each after {settle:g} s), wall time {ens.wall_time_s:.2f} s",
+        f"V_m              {ens.conveying_velocity * mm:.2f} ± "
+        f"{ens.conveying_velocity_stderr * mm:.2f} mm/s  (mean ± standard error over seeds)",
+        f"seed spread      {ens.seed_spread * mm:.2f} mm/s (sd of one run; a rerun with a new "
+        f"seed: ± {ens.rerun_spread * mm:.2f} mm/s)",
+        "per seed         " + ", ".join(f"{v * mm:.2f}" for v in ens.velocities) + " mm/s"]))
+    sys.stdout.flush()
+    return EXIT_OK
+
+
 def _print_human(r: dict, res) -> None:
     st = res.stats
     mm = 1e3
@@ -362,6 +409,8 @@ def _print_human(r: dict, res) -> None:
         f"V_m              {res.conveying_velocity * mm:.2f} ± "
         f"{res.conveying_velocity_stderr * mm:.2f} mm/s  "
         f"({res.n_measured} particles over {res.duration:.3g} s)",
+        f"                 ± is this pile's: per-period samples, {res.effective_samples:.0f} "
+        f"effective; other seeds can differ more (--seeds N: the spread over piles)",
         f"discharged       {res.n_discharged}",
         f"pile             {st.n_active} in trough, centroid x = {st.centroid_x * mm:.1f} mm, "
         f"y = {st.centroid_y * mm:.1f} mm, spread = {st.spread_x * mm:.1f} mm, "

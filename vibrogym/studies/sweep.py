@@ -61,7 +61,8 @@ KEY_COLUMNS = ("scene_hash", "amplitude", "frequency", "angle_deg", "flat_ratio"
                "settle", "duration_requested", "windows")
 COLUMNS = ("scene", "overrides", "scene_hash", "amplitude", "frequency", "period", "angle_deg",
            "flat_ratio", "seed", "settle", "duration_requested", "windows", "duration",
-           "status", "settled", "conveying_velocity", "conveying_velocity_stderr", "n_measured",
+           "status", "settled", "conveying_velocity", "conveying_velocity_stderr",
+           "effective_samples", "n_measured",
            "n_discharged", "pile_n_active", "pile_centroid_x", "pile_centroid_y",
            "pile_spread_x", "pile_height", "pile_kinetic_energy", "pile_max_speed",
            "pile_in_flight_fraction", "throw_number", "n_particles", "dt", "steps",
@@ -268,6 +269,11 @@ def run_point(point: SweepPoint) -> dict:
     stopping the sweep; any other exception propagates.  ``duration`` is the window
     actually measured (sub-windows are rounded to whole drive periods);
     ``settled`` whether the initial pile came to rest within ``settle_time_max``.
+    ``conveying_velocity_stderr`` is :meth:`Simulation.measure`'s: the standard error of the
+    row's V_m within its own pile (per-period samples with their autocorrelation time;
+    ``effective_samples`` = samples / autocorrelation time).  It does not contain the
+    pile-to-pile spread, which on a shallow bed can be several times larger: that is the
+    scatter of the rows over ``seed`` (docs/uncertainty.md).
     """
     from ..simulation import Simulation
     from ..theory import throw_number
@@ -291,7 +297,8 @@ def run_point(point: SweepPoint) -> dict:
         res = sim.measure(point.duration, n_windows=point.n_windows)
         d = res.to_dict()
         row.update({k: d[k] for k in ("conveying_velocity", "conveying_velocity_stderr",
-                                      "n_measured", "n_discharged", "duration")})
+                                      "effective_samples", "n_measured", "n_discharged",
+                                      "duration")})
         row.update({k: v for k, v in d.items() if k.startswith("pile_")})
         row.update(status="ok", steps=steps + res.steps)
         if not math.isfinite(res.conveying_velocity):
@@ -299,7 +306,8 @@ def run_point(point: SweepPoint) -> dict:
                        f"measuring window (n_measured = {res.n_measured}): V_m undefined")
     except SimulationUnstable as exc:
         row.update(status="unstable", error=str(exc).replace("\n", " "),
-                   conveying_velocity=math.nan, conveying_velocity_stderr=math.nan)
+                   conveying_velocity=math.nan, conveying_velocity_stderr=math.nan,
+                   effective_samples=math.nan)
     row.update(build_time_s=build, wall_time_s=time.perf_counter() - t0)
     return row
 
@@ -456,9 +464,17 @@ def _prepare_for_append(path: Path) -> tuple[list[str] | None, list[dict]]:
         dst.flush()
         os.fsync(dst.fileno())
     os.replace(tmp, path)
-    warnings.warn(f"{path}: written by an older vibrogym (no {sorted(set(COLUMNS) - set(header))}"
+    missing = set(COLUMNS) - set(header)
+    notes = []
+    if "scene_hash" in missing:
+        notes.append("its rows have no scene hash and are not reused")
+    if "effective_samples" in missing:
+        notes.append("rows without effective_samples carry the older sub-window "
+                     "conveying_velocity_stderr (no autocorrelation correction); delete them "
+                     "to remeasure")
+    warnings.warn(f"{path}: written by an older vibrogym (no {sorted(missing)}"
                   f" columns); rewritten with the current columns, the original kept as "
-                  f"{backup}; its rows have no scene hash and are not reused", stacklevel=3)
+                  f"{backup}; " + "; ".join(notes), stacklevel=3)
     return new_header, rows
 
 
