@@ -133,3 +133,24 @@ def test_cli_reports_the_new_stderr_and_the_ensemble():
         abs(ens["velocities"][0] - ens["velocities"][1]) / 2)   # sd / sqrt(2) of two values
     bad = _cli("--seeds", "2", "--plot", "x.png")
     assert bad.returncode == 2 and "--plot" in bad.stderr
+
+
+def test_uncertainty_study_smoke(tmp_path):
+    """benchmarks/uncertainty.py on a tiny budget: every part runs, the table prints."""
+    import importlib.util
+    import json
+    from pathlib import Path
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / "uncertainty.py"
+    spec = importlib.util.spec_from_file_location("uncertainty_study", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "u.json"
+    args = ["--seeds", "4", "--group", "2", "--settle", "0.02", "--duration", "0.05",
+            "--within", "1", "--long", "0.05", "--persist", "2", "--persist-long", "0.1",
+            "--drives", "hopping", "--out", str(out)]
+    assert mod.main(args) == 0
+    r = json.loads(out.read_text())["drives"]["hopping"]
+    assert r["n_seeds"] == 4 and r["n_groups"] == 2 and "persistence" in r
+    assert set(mod.derived(r)) == {"rerun_ratio", "rerun_coverage", "pair_coverage_old",
+                                   "pair_coverage_new"}
+    assert mod.main(args) == 0              # resumes: nothing left to run
