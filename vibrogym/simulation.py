@@ -72,7 +72,8 @@ class MeasureResult:
     :func:`vibrogym.measurement.mean_stderr`): stderr = sqrt(s^2 tau / n).  It does
     **not** contain the pile-to-pile spread: two piles of the same scene built from
     different seeds can keep different V_m for far longer than a measuring window (on the
-    periodic bed the seed spread is 2-4x this stderr even after 20 s; docs/uncertainty.md).
+    periodic bed, after 2 s the seed spread is 1.8-4.8x this stderr, and it hardly shrinks
+    over 20 s while this stderr does; docs/uncertainty.md).
     For an error bar that covers a rerun with another seed, use
     :func:`vibrogym.measure_ensemble` (the spread over seeds).  ``effective_samples`` =
     n / tau; below ~10 the stderr is rough and biased low (the run is short compared with
