@@ -154,3 +154,31 @@ def test_uncertainty_study_smoke(tmp_path):
     assert set(mod.derived(r)) == {"rerun_ratio", "rerun_coverage", "pair_coverage_old",
                                    "pair_coverage_new"}
     assert mod.main(args) == 0              # resumes: nothing left to run
+
+
+def test_sweep_rows_carry_effective_samples_and_old_files_are_flagged(tmp_path):
+    """A real sweep row has the new stderr with its effective_samples; a file written before
+    the column existed is upgraded with a warning that names what its rows carry."""
+    import csv
+    import warnings
+    from vibrogym.studies import sweep as S
+    pts = S.make_grid("periodic", dict(n_particles=8, stiffness_pp=5.8e4, stiffness_pw=1.15e5),
+                      amplitudes="5e-5,1.5e-4", frequencies="100", angles="30", seeds="0",
+                      settle=0.02, duration=0.05)
+    row = S.run_point(pts[1])
+    assert row["status"] == "ok" and row["effective_samples"] > 0
+    assert row["conveying_velocity_stderr"] >= 0
+    out = tmp_path / "old.csv"
+    old_cols = [c for c in S.COLUMNS if c != "effective_samples"]
+    with open(out, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=old_cols, extrasaction="ignore")
+        w.writeheader()
+        w.writerow({k: S._cell(v) for k, v in row.items()})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert S.run_sweep(pts, out, workers=0, progress=False).run == 1
+    text = " ".join(str(c.message) for c in caught)
+    assert "effective_samples" in text and "no scene hash" not in text
+    rows = S.read_results(out)
+    assert sorted(isinstance(r["effective_samples"], float) and r["effective_samples"] > 0
+                  for r in rows) == [False, True]          # the old row keeps an empty cell
