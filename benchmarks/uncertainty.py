@@ -27,7 +27,7 @@ f = 100 Hz, at three drives: sliding (a = 0.03 mm, Gamma = 0.60), near Gamma = 1
 
 Writes ``--out`` (JSON, default docs/uncertainty.json) and prints a markdown table.
 Per-drive results are kept in the JSON; a rerun with the same parameters skips the
-drives already there (``--force`` reruns them).  Default run: about 5 min on one core.
+drives already there (``--force`` reruns them).  Default run: about 8 CPU-min (one core).
 
     python benchmarks/uncertainty.py            # the table of docs/uncertainty.md
 """
@@ -120,7 +120,8 @@ def persistence(scene, amplitude, args) -> dict:
     def corr(lag):
         return float(np.corrcoef(dev[:, :-lag].ravel(), dev[:, lag:].ravel())[0, 1])
 
-    return {"params": persist_params(args), "piles": args.persist, "duration": e.duration, "block": e.duration / 10,
+    return {"params": persist_params(args), "piles": args.persist, "duration": e.duration,
+            "block": e.duration / 10,
             "seed_spread_long": e.seed_spread,
             "seed_spread_first_block": float(np.std(blocks[:, 0], ddof=1)),
             "stderr_long_mean": float(np.mean([r.conveying_velocity_stderr for r in e.runs])),
