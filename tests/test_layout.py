@@ -79,3 +79,18 @@ def test_no_private_names_across_modules():
 def test_every_module_says_what_it_owns(path):
     tree = ast.parse(path.read_text(encoding="utf-8"))
     assert ast.get_docstring(tree), f"{path.relative_to(ROOT)} has no module docstring"
+
+
+def test_kernel_cache_is_keyed_on_every_kernel_source():
+    """numba keys a cache on the function's own file only; the kernels' cache folder is
+    named after a hash of all of vibrogym/dem/*.py, so editing contacts.py cannot leave a
+    stale advance_world (stepper.py) in the cache."""
+    import hashlib
+
+    import vibrogym.dem as dem
+    from vibrogym.dem.stepper import advance_world
+    src = sorted((ROOT / "vibrogym" / "dem").glob("*.py"))
+    digest = hashlib.sha256(b"".join(p.name.encode() + p.read_bytes() for p in src))
+    assert dem.KERNEL_SOURCE_HASH == digest.hexdigest()[:16]
+    if dem.KERNEL_CACHE_DIR is not None:
+        assert dem.KERNEL_SOURCE_HASH in advance_world._cache._cache_path

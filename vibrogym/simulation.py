@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -26,8 +25,9 @@ from .drive_rules import DEFAULT_RAMP_TIME, MIN_STEPS_PER_PERIOD, check_angle_de
 from .dem.drive import drive_phase, drive_values, vessel_kinematics
 from .dem.stepper import advance_world, mechanical_energy
 from .errors import PileNotSettledWarning, SimulationUnstable
-from .measurement import conveying_velocity, snapshot
+from .measurement import MeasureResult, PileStats, measure_result, measure_schedule, snapshot
 from .plant import hopper as hopper_plant
+from .plant.hopper import HopperControls
 from .scene import Scene
 from .placement import check_can_rest, check_overlaps, check_walls
 from .world import OVERLAP_LIMIT, World
@@ -46,47 +46,7 @@ _ERR_REASONS = {
 }
 
 
-@dataclass(frozen=True)
-class PileStats:
-    """State statistics of the particles in the trough (SI units, trough frame)."""
-    n_active: int            # particles still in the trough
-    centroid_x: float        # m, mean x relative to the vessel's left end
-    centroid_y: float        # m, mean height of centres above the floor
-    spread_x: float          # m, standard deviation of x
-    height: float            # m, highest particle top above the floor
-    kinetic_energy: float    # J, translational + rotational, lab frame
-    max_speed: float         # m/s
-    in_flight_fraction: float  # share of particles touching nothing (no wall, no particle)
-
-
-@dataclass(frozen=True)
-class MeasureResult:
-    """Result of :meth:`Simulation.measure`.
-
-    ``conveying_velocity`` is eq. (15): the mean over the particles in the
-    trough for the whole window of their x displacement per second (m/s).
-    Its uncertainty is the standard error of the sub-window means.
-    """
-    conveying_velocity: float            # m/s
-    conveying_velocity_stderr: float     # m/s
-    window_velocities: np.ndarray        # m/s, V_m of each sub-window
-    duration: float                      # s
-    n_measured: int                      # particles in the trough for the whole window
-    n_discharged: int                    # particles discharged during the window
-    stats: PileStats                     # at the end of the window
-    steps: int
-
-    def to_dict(self) -> dict:
-        out = {"conveying_velocity": self.conveying_velocity,
-               "conveying_velocity_stderr": self.conveying_velocity_stderr,
-               "window_velocities": [float(v) for v in self.window_velocities],
-               "duration": self.duration, "n_measured": self.n_measured,
-               "n_discharged": self.n_discharged, "steps": self.steps}
-        out.update({f"pile_{k}": v for k, v in self.stats.__dict__.items()})
-        return out
-
-
-class Simulation:
+class Simulation(HopperControls):
     """A DEM simulation of one scene.  See the module docstring."""
 
     def __init__(self, scene: Scene, seed: int = 0, *, settle: bool = True, dt: float | None = None):
@@ -212,64 +172,6 @@ class Simulation:
     def n_in_trough(self) -> int:
         """Particles in the trough (active)."""
         return int(np.count_nonzero(self.active))
-
-    # ---------------------------------------------------------- hopper inlet
-    @property
-    def hopper_level(self) -> int:
-        """Particles in the hopper reservoir (0 without a hopper)."""
-        return hopper_plant.level(self.world)
-
-    @property
-    def hopper_mass(self) -> float:
-        """Mass (kg) in the hopper reservoir."""
-        st = self.world.state
-        return float(np.sum(st[L.P_M] * (st[L.P_RESERVOIR] != 0.0)))
-
-    @property
-    def n_outside(self) -> int:
-        """Particles neither in the trough nor in the hopper (discharged, or never dumped)."""
-        return int(np.count_nonzero(hopper_plant.outside(self.world)))
-
-    @property
-    def n_inserted(self) -> int:
-        """Particles the hopper inlet inserted into the trough since the start."""
-        return int(self.world.istate[L.I_NINSERTED])
-
-    @property
-    def insertion_times(self) -> np.ndarray:
-        """Time (s) of each particle's last insertion by the hopper inlet (-1 = never)."""
-        return self.world.state[L.P_INSERT_TIME].copy()
-
-    def dump_into_hopper(self, n: int, overflow: str = "raise") -> int:
-        """Dump ``n`` particles from outside the plant into the hopper; returns those taken.
-
-        More than the free capacity (``scene.hopper_capacity`` - :attr:`hopper_level`)
-        raises ``ValueError``, or with ``overflow="spill"`` the excess is refused (the
-        return value says how many went in).  Only particles outside the trough and the
-        hopper (:attr:`n_outside`: discharged ones, or never dumped) can be dumped:
-        the simulation holds ``n_particles`` in all.  Each gets an insertion angle from
-        the simulation's seeded generator.
-        """
-        return hopper_plant.dump(self.world, self.scene, self.hopper_rng, n, overflow)
-
-    def refill_hopper(self) -> int:
-        """Fill the hopper to its capacity from the particles outside the plant (as many as
-        there are); returns how many went in."""
-        free = max(self.scene.reservoir_capacity - self.hopper_level, 0)
-        return self.dump_into_hopper(min(free, self.n_outside))   # raises without a hopper
-
-    def mass_balance(self) -> dict:
-        """Masses (kg) in the hopper, the trough and outside the plant, and their total (the
-        simulation's own split; the envs' ``info["mass_balance"]`` splits "outside" further
-        into falling, on the scale and removed: :mod:`vibrogym.plant.mass_balance`)."""
-        st = self.world.state
-        m = st[L.P_M]
-        act = st[L.P_ACTIVE] != 0.0
-        res = st[L.P_RESERVOIR] != 0.0
-        out = {"hopper": float(m[res].sum()), "trough": float(m[act].sum()),
-               "outside": float(m[~act & ~res].sum())}
-        out["total"] = float(m.sum())
-        return out
 
     @property
     def vessel(self) -> tuple[float, float, float, float]:
@@ -587,33 +489,26 @@ class Simulation:
         The window is split into ``n_windows`` sub-windows; each is rounded to
         whole periods of the current drive so the vessel's oscillation does
         not bias the displacement.  V_m averages over the particles that stay
-        in the trough for the whole window.
+        in the trough for the whole window.  Its standard error comes from the series of
+        per-period V_m values with their autocorrelation (:class:`MeasureResult`): the
+        uncertainty within this pile, not the spread over piles (seeds); for that use
+        :func:`vibrogym.measure_ensemble`.
         """
         duration = V.number("duration", duration, "a finite number > 0 (s)", lambda v: v > 0)
         n_windows = V.integer("n_windows", n_windows, "an integer >= 1", lambda v: v >= 1)
         _a, freq, _b = self.drive
-        sub = duration / n_windows
-        if freq > 0 and sub * freq >= 1.0:
-            sub = round(sub * freq) / freq
-        steps_per = max(1, int(round(sub / self.dt)))
+        chunks = measure_schedule(duration, n_windows, freq, self.dt)
         snaps = [snapshot(self)]
         total_steps = 0
         bar = None
         if progress:
             from tqdm import tqdm
-            bar = tqdm(total=n_windows * steps_per, unit="step", unit_scale=True, desc="measuring")
-        for _ in range(n_windows):
-            total_steps += self.step(steps_per, progress=False)
+            bar = tqdm(total=sum(chunks), unit="step", unit_scale=True, desc="measuring")
+        for n in chunks:
+            total_steps += self.step(n, progress=False)
             if bar is not None:
-                bar.update(steps_per)
+                bar.update(n)
             snaps.append(snapshot(self))
         if bar is not None:
             bar.close()
-        window_v = np.array([conveying_velocity(a, b) for a, b in zip(snaps[:-1], snaps[1:])])
-        v_m = conveying_velocity(snaps[0], snaps[-1])
-        keep = snaps[0].active & snaps[-1].active
-        span = snaps[-1].time - snaps[0].time
-        stderr = float(np.std(window_v, ddof=1) / math.sqrt(n_windows)) if n_windows > 1 else math.nan
-        return MeasureResult(v_m, stderr, window_v, span, int(keep.sum()),
-                             snaps[-1].n_discharged - snaps[0].n_discharged, self.stats(),
-                             total_steps)
+        return measure_result(snaps, n_windows, self.stats(), total_steps)

@@ -30,7 +30,7 @@ from ..dem.inlet import MAX_SLOTS, slot_centre, slot_grid
 from ..scene import Scene
 from .. import validation as V
 
-__all__ = ["level", "outside", "dump", "insertion_angles", "inlet_slots", "bed_profile",
+__all__ = ["HopperControls", "level", "outside", "dump", "insertion_angles", "inlet_slots", "bed_profile",
            "linear_trend", "measure_choke_flow"]
 
 
@@ -216,3 +216,65 @@ def measure_choke_flow(sim, transient: float, duration: float, n_windows: int = 
             "count_trend": slope, "count_trend_stderr": slope_err,
             "max_insertion_rate_kg_s": (m / sc.min_insertion_interval
                                         if sc.min_insertion_interval > 0 else math.inf)}
+
+
+class HopperControls:
+    """The hopper API of :class:`vibrogym.Simulation` (a mixin: it works on the
+    simulation's ``world``, ``scene``, ``active`` and ``hopper_rng``)."""
+
+    @property
+    def hopper_level(self) -> int:
+        """Particles in the hopper reservoir (0 without a hopper)."""
+        return level(self.world)
+
+    @property
+    def hopper_mass(self) -> float:
+        """Mass (kg) in the hopper reservoir."""
+        st = self.world.state
+        return float(np.sum(st[L.P_M] * (st[L.P_RESERVOIR] != 0.0)))
+
+    @property
+    def n_outside(self) -> int:
+        """Particles neither in the trough nor in the hopper (discharged, or never dumped)."""
+        return int(np.count_nonzero(outside(self.world)))
+
+    @property
+    def n_inserted(self) -> int:
+        """Particles the hopper inlet inserted into the trough since the start."""
+        return int(self.world.istate[L.I_NINSERTED])
+
+    @property
+    def insertion_times(self) -> np.ndarray:
+        """Time (s) of each particle's last insertion by the hopper inlet (-1 = never)."""
+        return self.world.state[L.P_INSERT_TIME].copy()
+
+    def dump_into_hopper(self, n: int, overflow: str = "raise") -> int:
+        """Dump ``n`` particles from outside the plant into the hopper; returns those taken.
+
+        More than the free capacity (``scene.hopper_capacity`` - :attr:`hopper_level`)
+        raises ``ValueError``, or with ``overflow="spill"`` the excess is refused (the
+        return value says how many went in).  Only particles outside the trough and the
+        hopper (:attr:`n_outside`: discharged ones, or never dumped) can be dumped:
+        the simulation holds ``n_particles`` in all.  Each gets an insertion angle from
+        the simulation's seeded generator.
+        """
+        return dump(self.world, self.scene, self.hopper_rng, n, overflow)
+
+    def refill_hopper(self) -> int:
+        """Fill the hopper to its capacity from the particles outside the plant (as many as
+        there are); returns how many went in."""
+        free = max(self.scene.reservoir_capacity - self.hopper_level, 0)
+        return self.dump_into_hopper(min(free, self.n_outside))   # raises without a hopper
+
+    def mass_balance(self) -> dict:
+        """Masses (kg) in the hopper, the trough and outside the plant, and their total (the
+        simulation's own split; the envs' ``info["mass_balance"]`` splits "outside" further
+        into falling, on the scale and removed: :mod:`vibrogym.plant.mass_balance`)."""
+        st = self.world.state
+        m = st[L.P_M]
+        act = st[L.P_ACTIVE] != 0.0
+        res = st[L.P_RESERVOIR] != 0.0
+        out = {"hopper": float(m[res].sum()), "trough": float(m[act].sum()),
+               "outside": float(m[~act & ~res].sum())}
+        out["total"] = float(m.sum())
+        return out
