@@ -237,3 +237,14 @@ def test_emptied_trough_is_not_ok(tmp_path, monkeypatch):
     assert row["status"] == "empty" and "n_measured = 0" in row["error"]
     assert math.isnan(row["conveying_velocity"]) and summary.empty == 1
     assert len(S.pending(grid(amplitudes="1e-4"), out, retry_failed=True)) == 1
+
+
+def test_scene_hash_ignores_fields_at_their_defaults_and_sees_every_change():
+    """A new Scene field whose default keeps the old behaviour must not invalidate every
+    stored row: fields at the class default are left out of the hash; any other value
+    changes it."""
+    import vibrogym as vg
+    sc = vg.load_scene("periodic")
+    assert S.scene_hash(sc) == S.scene_hash(sc.replace(left_end="wall", name="other"))
+    assert S.scene_hash(sc) != S.scene_hash(sc.replace(friction_pw=0.26))
+    assert S.scene_hash(vg.load_scene("paper")) == S.scene_hash(vg.Scene())

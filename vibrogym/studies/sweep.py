@@ -152,10 +152,14 @@ def _canon(value) -> str:
 def scene_hash(scene: Scene) -> str:
     """The content hash of a resolved scene: 16 hex digits of the SHA-256 of its fields
     (``Scene.to_dict()`` as canonical JSON, floats by ``repr``), labels (name,
-    description) left out.  Equal for equal physics and numerics, whatever the file."""
-    fields = {k: v for k, v in scene.to_dict().items() if k not in _SCENE_LABELS}
+    description) left out, and fields at the Scene class's default value left out, so a
+    new Scene field whose default keeps the old behaviour does not change every hash.
+    Equal for equal physics and numerics, whatever the file."""
+    defaults = Scene().to_dict()
+    fields = {k: v for k, v in scene.to_dict().items()
+              if k not in _SCENE_LABELS and v != defaults.get(k, object())}
     blob = json.dumps(fields, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    return hashlib.sha256(("vibrogym-scene/1\n" + blob).encode()).hexdigest()[:16]
+    return hashlib.sha256(("vibrogym-scene/2\n" + blob).encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
