@@ -4,7 +4,11 @@ This module owns the scene's picture: :func:`scene_geometry` is the one geometry
 source every drawing uses (the env's numpy frame renderer, :mod:`vibrogym.env.render`,
 and the matplotlib pictures here): vessel displacement, floor extent, end walls and
 period boundaries, the particles in the trough with their speed relative to the vessel,
-and the shifts of their periodic images.  :func:`draw_scene` draws the particles of a
+and the shifts of their periodic images; and the plant around the trough
+(:class:`PlantGeometry`): a hopper inlet's reservoir (a box above the chute, filled to
+the level) and gate, the particles discharged over the lip and still falling (on their
+ballistic path from the lip, until they land), and the discharge scale under the lip with
+its reading.  :func:`draw_scene` draws the particles of a
 :class:`vibrogym.Simulation` as ellipses (trough frame, shown in mm) together
 with the vessel floor and walls at the vessel's current displacement (or the
 period boundaries of a periodic scene); :func:`save_flow_pattern` writes such a
@@ -20,8 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from . import validation as V
+from .dem import layout as L_
 
-__all__ = ["SceneGeometry", "scene_geometry", "draw_scene", "save_flow_pattern"]
+__all__ = ["SceneGeometry", "PlantGeometry", "scene_geometry", "plant_geometry",
+           "draw_scene", "save_flow_pattern"]
 
 MM = 1e3                      # plot unit: millimetres per metre
 COLOR_BY = ("speed", "none")
@@ -45,15 +51,91 @@ class SceneGeometry:
     speeds: np.ndarray              # m/s, (n,) speed relative to the vessel
     images: tuple[tuple[float, np.ndarray], ...]   # (x shift in m, mask) of periodic images
 
+    plant: "PlantGeometry | None" = None   # hopper, gate, falling particles, scale
+
     def with_images(self):
         """(shift, mask) pairs to draw: the particles themselves, then their images."""
         return ((0.0, np.ones(len(self.positions), dtype=bool)),) + self.images
 
 
-def scene_geometry(sim) -> SceneGeometry:
+@dataclass(frozen=True)
+class PlantGeometry:
+    """The plant parts of a picture (SI units, trough frame; boxes are (x0, x1, y0, y1)).
+
+    ``hopper``: the reservoir drawn as a box above the chute (back wall to gate, from the
+    top insertion slot up by ``HOPPER_BOX`` gate heights), ``hopper_fill`` its level /
+    capacity in [0, 1]; ``gate``: (x, y of the lower edge, y of the top); ``falling``:
+    centres (k, 2) and angles (k,) of the particles discharged and not landed, at
+    p0 + v0 t - g t^2 / 2 (lab vertical) from their lip state; ``scale_box``: the scale
+    under the lip, its pan ``drop_height`` below the floor at the lip; ``scale_reading``
+    and ``scale_full`` (kg): the held reading and the plant's full mass (the bar's top).
+    A part the scene lacks is None (``falling`` then empty)."""
+    hopper: tuple | None
+    hopper_fill: float
+    hopper_level: int
+    gate: tuple | None
+    falling: np.ndarray
+    falling_angles: np.ndarray
+    scale_box: tuple | None
+    scale_reading: float
+    scale_full: float
+
+
+HOPPER_BOX = 2.0      # the reservoir box's height in gate heights (a symbol: its fill is the level)
+SCALE_WIDTH = 9.0     # the scale box's width in semi-major axes (from one radius before the lip)
+
+
+def plant_geometry(sim, scale=None, drop_height: float | None = None) -> PlantGeometry | None:
+    """The :class:`PlantGeometry` of ``sim`` now; ``scale``: its
+    :class:`vibrogym.plant.DischargeScale` (or None; ``drop_height`` (m) then places a scale
+    box without particles falling into it).  None for a scene with neither a hopper nor a
+    scale."""
+    sc = sim.scene
+    if scale is not None:
+        drop_height = scale.config.drop_height
+    if not sc.has_hopper and drop_height is None:
+        return None
+    X, Y, _vx, _vy = sim.vessel
+    r = sc.major_radius
+    hopper = gate = None
+    fill, level = 0.0, 0
+    if sc.has_hopper:
+        y0 = Y + sc.gate_height + sc.hopper_head
+        top = y0 + HOPPER_BOX * sc.gate_height
+        hopper = (X, X + sc.gate_x, y0, top)
+        level = sim.hopper_level
+        fill = min(level / sc.reservoir_capacity, 1.0) if sc.reservoir_capacity else 0.0
+        gate = (X + sc.gate_x, Y + sc.gate_height, top)
+    falling, angles = np.zeros((0, 2)), np.zeros(0)
+    box, reading, full = None, 0.0, sc.n_particles * sc.particle_mass
+    if drop_height is not None:
+        L = sc.trough_length
+        box = (L - r, L + (SCALE_WIDTH - 1.0) * r, -drop_height - 6.0 * r, -drop_height)
+    if scale is not None:
+        reading = scale.reading
+        st = sim.world.state
+        t_out = st[L_.P_T_OUT]
+        idx = np.flatnonzero((st[L_.P_ACTIVE] == 0.0) & (st[L_.P_RESERVOIR] == 0.0)
+                             & (t_out >= 0.0) & (t_out <= sim.time))
+        if idx.size:
+            pos, vel = sim.discharge_state(idx)
+            a = sc.trough_angle
+            up = np.array([np.sin(a), np.cos(a)])            # lab vertical, trough axes
+            v_up = vel @ up
+            tau = sim.time - t_out[idx]
+            airborne = tau < scale.config.fall_time(sc.gravity, v_up)
+            tau = tau[airborne, None]
+            falling = pos[airborne] + vel[airborne] * tau - 0.5 * sc.gravity * tau ** 2 * up
+            angles = st[L_.P_TH, idx[airborne]].copy()
+    return PlantGeometry(hopper, float(fill), int(level), gate, falling, angles, box,
+                         float(reading), float(full))
+
+
+def scene_geometry(sim, scale=None, drop_height: float | None = None) -> SceneGeometry:
     """The :class:`SceneGeometry` of ``sim`` now.  A periodic trough's particles whose
     centre lies within one semi-major axis of x = 0 or x = L cross the boundary and get
-    an image shifted by -/+ L."""
+    an image shifted by -/+ L.  ``scale`` / ``drop_height``: see :func:`plant_geometry`
+    (its result is the ``plant`` field)."""
     sc = sim.scene
     X, Y, vvx, vvy = sim.vessel
     act = sim.active
@@ -69,7 +151,8 @@ def scene_geometry(sim) -> SceneGeometry:
     return SceneGeometry(X, Y, sc.is_periodic, (0.0, L) if sc.is_periodic else (X, X + L),
                          tuple(walls), (0.0, L) if sc.is_periodic else (), pos,
                          sim.angles[act], r, sc.minor_radius,
-                         np.hypot(vel[:, 0] - vvx, vel[:, 1] - vvy), images)
+                         np.hypot(vel[:, 0] - vvx, vel[:, 1] - vvy), images,
+                         plant_geometry(sim, scale, drop_height))
 
 
 def _x_extent(sim, act: np.ndarray) -> tuple[float, float]:
@@ -87,7 +170,8 @@ def _x_extent(sim, act: np.ndarray) -> tuple[float, float]:
     return lo - margin, hi + margin
 
 
-def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = None):
+def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = None,
+               scale=None):
     """Draw the particles of ``sim`` and its vessel on ``ax`` (a new figure when None).
 
     Particles in the trough are ellipses with the scene's semi-axes at
@@ -98,7 +182,10 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
     ``scene.left_wall`` and a right wall when ``scene.right_end == "wall"``, and a
     hopper inlet's gate (from its edge at ``gate_height`` up) when ``left_end = "hopper"``;
     a periodic scene shows its period boundaries x = 0 and x = trough_length
-    dashed.  Axes are in mm with equal aspect.  Returns ``ax``.
+    dashed.  With a hopper, the reservoir is a box above the chute filled to its level
+    (and the count); with ``scale`` (a :class:`vibrogym.plant.DischargeScale`), the
+    particles still falling from the lip are drawn on their path and the scale is a box
+    under the lip with its reading (g).  Axes are in mm with equal aspect.  Returns ``ax``.
     """
     V.choice("color_by", color_by, COLOR_BY)
     import matplotlib.pyplot as plt
@@ -109,7 +196,8 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
         _fig, ax = plt.subplots(figsize=(10, 3))
     sc = sim.scene
     act = sim.active
-    geo = scene_geometry(sim)
+    geo = scene_geometry(sim, scale)
+    plant = geo.plant
     pos = geo.positions * MM
     ang = np.degrees(geo.angles)
     w, h = 2.0 * geo.major_radius * MM, 2.0 * geo.minor_radius * MM
@@ -126,11 +214,16 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
         ax.plot([xw * MM] * 2, [Y_mm, Y_mm + wall_h], color=_WALL, lw=2.0, zorder=1)
     for xb in geo.period_marks:
         ax.plot([xb * MM] * 2, [Y_mm, Y_mm + wall_h], color="0.5", lw=1.0, ls="--", zorder=1)
-    if sc.has_hopper:   # the inlet's gate: a plate from its edge at gate_height upwards
-        xg = (geo.vessel_x + sc.gate_x) * MM
-        y_edge = Y_mm + sc.gate_height * MM
-        ax.plot([xg, xg], [y_edge, max(Y_mm + wall_h, y_edge + 2.0 * r_mm)], color=_WALL,
-                lw=2.0, zorder=1)
+    y_top, y_bottom = Y_mm + wall_h, None
+    if plant is not None:
+        y_top, y_bottom = _draw_plant(ax, plant, Y_mm + wall_h)
+        if plant.scale_box is not None:
+            x_hi = max(x_hi, plant.scale_box[1] * MM + r_mm)
+        if len(plant.falling):
+            fall = [Ellipse((x * MM, y * MM), width=w, height=h, angle=np.degrees(a))
+                    for (x, y), a in zip(plant.falling, plant.falling_angles)]
+            ax.add_collection(PatchCollection(fall, facecolor="tab:orange", edgecolor="k",
+                                              linewidth=0.4, zorder=2))
 
     # ---- particles
     patches = [Ellipse((x, y), width=w, height=h, angle=a) for (x, y), a in zip(pos, ang)]
@@ -161,8 +254,10 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
 
     ax.set_xlim(x_lo, x_hi)
     y_lo = Y_mm - 0.6 * r_mm
-    ax.axhspan(y_lo - 10.0 * r_mm, Y_mm, color="0.85", zorder=0)   # the vessel body
-    ax.set_ylim(y_lo, Y_mm + wall_h + r_mm)
+    ax.axhspan(y_lo - 10.0 * r_mm, Y_mm, xmin=0, xmax=1, color="0.85", zorder=0)  # vessel
+    if y_bottom is not None:
+        y_lo = y_bottom - r_mm
+    ax.set_ylim(y_lo, max(Y_mm + wall_h, y_top) + r_mm)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
@@ -172,8 +267,39 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
     return ax
 
 
+def _draw_plant(ax, plant: PlantGeometry, wall_top_mm: float) -> tuple:
+    """The hopper box, gate and scale of ``plant`` on ``ax`` (mm); returns the drawing's
+    top and bottom y (mm; bottom None without a scale)."""
+    from matplotlib.patches import Rectangle
+    top, bottom = wall_top_mm, None
+    if plant.hopper is not None:
+        x0, x1, y0, y1 = (v * MM for v in plant.hopper)
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, (y1 - y0) * plant.hopper_fill,
+                               facecolor="tan", edgecolor="none", zorder=1))
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="none",
+                               edgecolor=_WALL, lw=1.2, zorder=1))
+        ax.plot([x0, x0], [y0, y1], color=_WALL, lw=2.0, zorder=1)      # back wall, up
+        ax.text(0.5 * (x0 + x1), y1, f"hopper {plant.hopper_level}", ha="center",
+                va="bottom", fontsize=7)
+        top = max(top, y1 + 4.0)
+    if plant.gate is not None:
+        xg, y_edge, y_gate = (v * MM for v in plant.gate)
+        ax.plot([xg, xg], [y_edge, y_gate], color=_WALL, lw=2.0, zorder=1)
+    if plant.scale_box is not None:
+        x0, x1, y0, y1 = (v * MM for v in plant.scale_box)
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor="0.75",
+                               edgecolor=_WALL, lw=1.0, zorder=1))
+        frac = min(max(plant.scale_reading / plant.scale_full, 0.0), 1.0)
+        ax.add_patch(Rectangle((x1 - 0.15 * (x1 - x0), y0), 0.15 * (x1 - x0),
+                               (y1 - y0) * frac, facecolor="tab:blue", zorder=1.2))
+        ax.text(0.5 * (x0 + x1), 0.5 * (y0 + y1), f"{plant.scale_reading * 1e3:.1f} g",
+                ha="center", va="center", fontsize=7, zorder=3)
+        bottom = y0
+    return top, bottom
+
+
 def save_flow_pattern(sim, path, title: str | None = None, *, color_by: str = "speed",
-                      dpi: int = 150) -> Path:
+                      dpi: int = 150, scale=None) -> Path:
     """Write the picture of :func:`draw_scene` to a PNG at ``path``; returns the path.
 
     The figure is wide and short (the trough is long, the pile shallow) and is
@@ -190,12 +316,19 @@ def save_flow_pattern(sim, path, title: str | None = None, *, color_by: str = "s
     pos = sim.positions[act]
     _X, Y, _vx, _vy = sim.vessel
     height = (float(pos[:, 1].max()) - Y if len(pos) else 0.0) + 5.0 * sc.major_radius
+    plant = plant_geometry(sim, scale)
+    if plant is not None:          # the hopper box above, the scale below the floor
+        top = max([height] + ([plant.hopper[3] - Y] if plant.hopper else []))
+        low = plant.scale_box[2] - Y if plant.scale_box else 0.0
+        height = top - low + 2.0 * sc.major_radius
+        if plant.scale_box:
+            x_hi = max(x_hi, plant.scale_box[1] + sc.major_radius)
     aspect = max(height, 1e-9) / max(x_hi - x_lo, 1e-9)
     width_in = 12.0
     height_in = min(max(width_in * aspect + 1.2, 2.0), 8.0)
     fig, ax = plt.subplots(figsize=(width_in, height_in))
     try:
-        draw_scene(sim, ax, color_by=color_by, title=title)
+        draw_scene(sim, ax, color_by=color_by, title=title, scale=scale)
         fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.05)
     finally:
         plt.close(fig)

@@ -13,9 +13,10 @@ from .. import validation as V
 from ..drive_rules import (DEFAULT_AMPLITUDE_RANGE, DEFAULT_FREQUENCY_RANGE, check_angle_deg,
                            check_limits, retune_ramp_time)
 
-__all__ = ["EnvConfig", "TASKS", "SCHEDULES", "PHYSICAL_PARAMS", "TASK_SCENES"]
+__all__ = ["EnvConfig", "TASKS", "OBS_MODES", "SCHEDULES", "PHYSICAL_PARAMS", "TASK_SCENES"]
 
 TASKS = ("setpoint", "throughput")
+OBS_MODES = ("privileged", "sensors")     # pile statistics | what a plant measures
 SCHEDULES = ("constant", "step", "random")
 # physical parameters settable as env kwargs, per episode in reset(options) and in `randomize`
 PHYSICAL_PARAMS = ("flat_ratio", "friction_pp", "friction_pw", "restitution_pp",
@@ -47,10 +48,12 @@ class EnvConfig:
     effort_weight: float = 0.1
     action_rate_limit: float | None = None      # max change of each action entry per step
     action_change_weight: float = 0.0           # reward weight of the action-change cost
+    obs_mode: str = "privileged"                # "privileged" (pile statistics) | "sensors"
 
     def __post_init__(self):
         s = object.__setattr__
         V.choice("task", self.task, TASKS)
+        V.choice("obs_mode", self.obs_mode, OBS_MODES)
         s(self, "control_interval", V.number("control_interval", self.control_interval,
                                             "a finite number > 0 (s)", lambda v: v > 0))
         s(self, "amplitude_range", V.number_pair("amplitude_range", self.amplitude_range,

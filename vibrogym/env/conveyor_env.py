@@ -20,8 +20,10 @@ from ..measurement import snapshot
 from ..simulation import Simulation
 from . import task as core
 from .config import PHYSICAL_PARAMS, EnvConfig
+from ..plant.sensors import SensorSuite
 from .piles import PILES, donor_scene
 from .render import FrameRenderer
+from .sensor_obs import SensorObserver, sensor_obs_names
 
 __all__ = ["VibroConveyorEnv"]
 
@@ -221,7 +223,8 @@ class VibroConveyorEnv(gym.Env):
                  stiffness_scale=None, scene_overrides=None, randomize=None,
                  flat_ratio=None, friction_pp=None, friction_pw=None, restitution_pp=None,
                  restitution_pw=None, n_particles=None, trough_angle_deg=None,
-                 pile_cache_size=4, render_size=(640, 320), scale=None, **config):
+                 pile_cache_size=4, render_size=(640, 320), scale=None, sensors=None,
+                 **config):
         unknown = sorted(set(config) - set(EnvConfig.field_names()))
         if unknown:
             raise ValueError("unknown keyword argument(s) " + ", ".join(map(repr, unknown))
@@ -252,17 +255,27 @@ class VibroConveyorEnv(gym.Env):
         self._nominal = nominal
         self.scales = core.ObsScales.from_scene(self.cfg, self.scene)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = spaces.Box(core.OBS_LOW, core.OBS_HIGH, (core.OBS_SIZE,),
+        if self.cfg.obs_mode == "sensors":
+            self.sensor_suite = SensorSuite.from_spec(sensors)
+            self.obs_names = sensor_obs_names(self.cfg.task, self.sensor_suite)
+        else:
+            if sensors is not None:
+                V.invalid("sensors", sensors, "None with obs_mode='privileged' (the sensor "
+                          "suite is observed only with obs_mode='sensors')")
+            self.sensor_suite = None
+            self.obs_names = core.OBS_NAMES[self.cfg.task]
+        self.observation_space = spaces.Box(core.OBS_LOW, core.OBS_HIGH, (len(self.obs_names),),
                                             np.float32)
-        self.obs_names = core.OBS_NAMES[self.cfg.task]
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=1.0 / self.cfg.control_interval)
-        self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale)
+        self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale,
+                                      self.scale_config)
         self.sim: Simulation | None = None
         self.last_action = core.INITIAL_ACTION.copy()
         self.task = None
         self.scale = None            # the episode's DischargeScale (None without one)
         self.ledger = None           # the episode's MassLedger
+        self.observer = None         # the episode's SensorObserver (obs_mode="sensors")
 
     # ------------------------------------------------------------ episode
     def reset(self, *, seed=None, options=None):
@@ -294,11 +307,18 @@ class VibroConveyorEnv(gym.Env):
         self.sim = sim
         self.last_action = core.INITIAL_ACTION.copy()   # applied action (rate limit, change cost)
         self.scale, self.ledger = core.make_plant(self.scale_config, sim, self.np_random)
+        if scene.has_hopper:     # the env's dumps draw insertion angles from its own seed
+            sim.hopper_rng = self.np_random.spawn(1)[0]
         self.pile_index = int(k)
         self._n_steps = max(1, int(round(self.cfg.control_interval / sim.dt)))
         self._mass_out = 0.0
         self._elapsed = 0.0
-        obs = core.observation(self.cfg, self.scales, sim, 0.0, self.task, 0.0, 0.0)
+        if self.sensor_suite is not None:
+            self.observer = SensorObserver(self.sensor_suite, self.cfg, self.scene,
+                                           self.np_random.spawn(1)[0])
+            obs = self._clip(self.observer.reset(sim, self.scale, self.task))
+        else:
+            obs = core.observation(self.cfg, self.scales, sim, 0.0, self.task, 0.0, 0.0)
         info = {"time": sim.time, "pile_index": self.pile_index, "dt": sim.dt,
                 "settled": pile.settled,
                 "steps_per_interval": self._n_steps,
@@ -348,8 +368,11 @@ class VibroConveyorEnv(gym.Env):
         rew, terms = core.reward(cfg, self.scales, v_m, thr, setpoint, cmd)
         if self.task is not None:
             self.task.advance()
-        obs = core.observation(cfg, self.scales, sim, v_m, self.task, thr,
-                               self._mass_out / self._elapsed)
+        if self.observer is not None:
+            obs = self._clip(self.observer.read(sim, self.scale, self.task))
+        else:
+            obs = core.observation(cfg, self.scales, sim, v_m, self.task, thr,
+                                   self._mass_out / self._elapsed)
         n_active = int(after.active.sum())
         info = {"time": after.time, "conveying_velocity": v_m, "throughput": thr,
                 "n_discharged": after.n_discharged - before.n_discharged,
@@ -362,7 +385,47 @@ class VibroConveyorEnv(gym.Env):
                 **terms, **core.plant_info(self.ledger, sim, self.scale)}
         if setpoint is not None:
             info["setpoint"] = setpoint
-        return obs, rew, n_active == 0, False, info
+        return obs, rew, n_active == 0 and sim.hopper_level == 0, False, info
+
+    @staticmethod
+    def _clip(obs) -> np.ndarray:
+        return np.clip(np.nan_to_num(obs), core.OBS_LOW, core.OBS_HIGH).astype(np.float32)
+
+    # ------------------------------------------------------------- hopper
+    def _hopper_sim(self, what: str) -> Simulation:
+        if self.sim is None:
+            raise RuntimeError(f"VibroConveyorEnv.{what}() called before reset()")
+        if not self.sim.scene.has_hopper:
+            raise RuntimeError(f"VibroConveyorEnv.{what}(): this env's scene "
+                               f"'{self.sim.scene.name}' has no hopper (left_end = 'hopper', "
+                               "e.g. scene='feeder')")
+        return self.sim
+
+    def dump_into_hopper(self, n: int, overflow: str = "raise") -> int:
+        """Dump ``n`` particles of new material into the hopper now; returns those taken.
+
+        :meth:`vibrogym.Simulation.dump_into_hopper` (the particles come from the slots
+        outside the plant -- discharged ones -- and the excess over the free capacity
+        raises ``ValueError`` or, with ``overflow="spill"``, is refused); the mass balance
+        records them as a refill (:meth:`vibrogym.plant.MassLedger.refill`), the only
+        change of ``info["mass_balance"]["total"]``."""
+        taken = self._hopper_sim("dump_into_hopper").dump_into_hopper(n, overflow)
+        self.ledger.refill(taken)
+        return taken
+
+    def refill_hopper(self) -> int:
+        """Fill the hopper to capacity from the particle slots outside the plant (as many as
+        there are); returns how many went in (a refill of the mass balance)."""
+        taken = self._hopper_sim("refill_hopper").refill_hopper()
+        self.ledger.refill(taken)
+        return taken
+
+    def plant_info(self) -> dict:
+        """The plant's info keys now (``mass_balance``, ``mass_balance_counts``,
+        ``hopper_level``, ``scale_reading``): e.g. right after a dump or a tare."""
+        if self.sim is None:
+            raise RuntimeError("VibroConveyorEnv.plant_info() called before reset()")
+        return core.plant_info(self.ledger, self.sim, self.scale)
 
     def tare_scale(self) -> float:
         """Empty the discharge scale now (:meth:`vibrogym.plant.DischargeScale.tare`);
@@ -382,7 +445,7 @@ class VibroConveyorEnv(gym.Env):
             return None
         if self.sim is None:
             raise RuntimeError("VibroConveyorEnv.render() called before reset()")
-        return self.renderer.frame(self.sim)
+        return self.renderer.frame(self.sim, self.scale)
 
     def close(self):
         self.sim = None

@@ -6,14 +6,20 @@ non-periodic scene also relaxed after the gate opens), so it is a pure function 
 its key and a reset restores it with ``Simulation.place`` in well under a millisecond.
 A configuration that differs from the env's configured scene only in contact
 parameters is settled starting from that scene's pile (``donor_scene``).
+
+A pile also carries the plant state ``place`` alone would lose: which particles are in
+the trough (``active``; the others are outside the plant) and, for a ``left_end =
+"hopper"`` scene, the reservoir (its particles and their pre-drawn insertion angles,
+:func:`vibrogym.plant.hopper.reservoir_state`), restored exactly after ``place``.
 """
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..plant.hopper import reservoir_state, restore_reservoir
 from ..scene import Scene
 from ..simulation import Simulation
 
@@ -29,22 +35,36 @@ def _scene_key(scene: Scene) -> tuple:
 
 @dataclass(frozen=True)
 class Pile:
-    """A settled pile: the arguments of :meth:`Simulation.place`, and whether it came to
+    """A settled pile: the arguments of :meth:`Simulation.place` (``active``: the particles
+    in the trough), the hopper reservoir (``reservoir``: its particles' indices,
+    ``insertion_angles``: theirs, rad; empty without a hopper), and whether it came to
     rest within the scene's ``settle_time_max`` (``settled``)."""
     positions: np.ndarray
     angles: np.ndarray
     velocities: np.ndarray
     angular_velocities: np.ndarray
     settled: bool
+    active: np.ndarray | None = None
+    reservoir: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    insertion_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def of(cls, sim: Simulation) -> "Pile":
+        rows, angles = reservoir_state(sim.world)
         return cls(sim.positions, sim.angles, sim.velocities, sim.angular_velocities,
-                   bool(sim.settled))
+                   bool(sim.settled), sim.active, rows, angles)
+
+    @property
+    def hopper_level(self) -> int:
+        """Particles in the pile's hopper reservoir."""
+        return int(self.reservoir.size)
 
     def place_into(self, sim: Simulation) -> None:
-        """Put this pile into ``sim`` (:meth:`Simulation.place`)."""
-        sim.place(self.positions, self.angles, self.velocities, self.angular_velocities)
+        """Put this pile into ``sim``: :meth:`Simulation.place` with the active mask, then the
+        reservoir (:func:`vibrogym.plant.hopper.restore_reservoir`)."""
+        sim.place(self.positions, self.angles, self.velocities, self.angular_velocities,
+                  active=self.active)
+        restore_reservoir(sim.world, sim.scene, self.reservoir, self.insertion_angles)
 
 
 class PileCache:

@@ -252,7 +252,7 @@ def base_scene(scene, task: str) -> Scene:
         sc = load_scene(scene)
     else:
         V.invalid("scene", scene, "None, a scene name, a path to a TOML file or a vibrogym.Scene")
-    if task == "throughput" and sc.right_end != "recirculate":
+    if task == "throughput" and sc.right_end != "recirculate" and not sc.has_hopper:
         if sc.is_periodic:
             V.invalid("scene", sc.name, "a trough with ends for task='throughput' (right_end "
                  "'open', 'wall' or 'recirculate'; it is run as 'recirculate'), not periodic")
@@ -360,7 +360,7 @@ def make_plant(scale_config: ScaleConfig | None, sim: Simulation,
     """An episode's scale (or None) and mass ledger, starting at ``sim.time``.  The scale's
     noise Generator is spawned from ``rng`` (``Generator.spawn``: the env's own stream of
     draws is not consumed, so adding a scale changes no other random draw)."""
-    ledger = MassLedger(sim)      # a hopper inlet: MassLedger(sim, n_hopper=<its level>)
+    ledger = MassLedger(sim, n_hopper=sim.hopper_level)    # the reservoir is in the plant
     if scale_config is None:
         return None, ledger
     return DischargeScale(scale_config, rng.spawn(1)[0], sim.scene.gravity, sim.time), ledger
@@ -373,12 +373,14 @@ def advance_plant(scale: DischargeScale | None, sim: Simulation, t_from: float) 
 
 
 def plant_info(ledger: MassLedger, sim: Simulation, scale: DischargeScale | None,
-               n_hopper: int = 0) -> dict:
-    """The plant's info keys: ``mass_balance`` (kg), ``mass_balance_counts`` (particles)
-    and, with a scale, ``scale_reading`` (kg)."""
+               n_hopper: int | None = None) -> dict:
+    """The plant's info keys: ``mass_balance`` (kg), ``mass_balance_counts`` (particles),
+    ``hopper_level`` (particles in the reservoir) and, with a scale, ``scale_reading``
+    (kg).  ``n_hopper``: the reservoir's count (None = ``sim.hopper_level``)."""
+    n_hopper = sim.hopper_level if n_hopper is None else n_hopper
     counts = ledger.counts(sim, scale, n_hopper)
     out = {"mass_balance": counts.masses(ledger.particle_mass),
-           "mass_balance_counts": counts.as_dict()}
+           "mass_balance_counts": counts.as_dict(), "hopper_level": int(n_hopper)}
     if scale is not None:
         out["scale_reading"] = scale.reading
     return out

@@ -13,6 +13,9 @@ under the gate; this module owns the reservoir's bookkeeping on a
   in [0, pi) for rotating ellipses, 0 for disks or frozen rotation), so the kernel
   needs no random numbers and the same seed and calls give the same trajectory;
 * :func:`inlet_slots` lists the insertion slots (the kernel's own rule);
+* :func:`reservoir_state` / :func:`restore_reservoir` read and put back the reservoir
+  (which particles, their pre-drawn insertion angles) exactly, for a saved state that is
+  restored with ``Simulation.place`` (the envs' settled-pile cache, :mod:`vibrogym.env.piles`);
 * :func:`measure_choke_flow` measures the steady discharge of a choke-fed trough
   and compares it with rho_bulk * h_g * L * V_m (``benchmarks/hopper_flow.py``).
 
@@ -30,8 +33,9 @@ from ..dem.inlet import MAX_SLOTS, slot_centre, slot_grid
 from ..scene import Scene
 from .. import validation as V
 
-__all__ = ["HopperControls", "level", "outside", "dump", "insertion_angles", "inlet_slots", "bed_profile",
-           "linear_trend", "measure_choke_flow"]
+__all__ = ["HopperControls", "level", "outside", "dump", "insertion_angles", "inlet_slots",
+           "reservoir_state", "restore_reservoir", "bed_profile", "linear_trend",
+           "measure_choke_flow"]
 
 
 def level(world) -> int:
@@ -83,6 +87,40 @@ def dump(world, scene: Scene, rng: np.random.Generator, count: int,
     st[L.P_INSERT_TH, take] = insertion_angles(scene, rng, count)
     world.istate[L.I_RESERVOIR] += count
     return int(count)
+
+
+def reservoir_state(world) -> tuple[np.ndarray, np.ndarray]:
+    """The reservoir now: (indices of the particles in it, their insertion angles in rad)."""
+    st = world.state
+    rows = np.flatnonzero(st[L.P_RESERVOIR] != 0.0)
+    return rows, st[L.P_INSERT_TH, rows].copy()
+
+
+def restore_reservoir(world, scene: Scene, rows, angles) -> None:
+    """Put particles ``rows`` (outside the plant) back into the reservoir with their saved
+    insertion ``angles`` (rad): the exact inverse of :func:`reservoir_state` after a
+    ``Simulation.place`` (which empties the reservoir).  Unlike :func:`dump` nothing is
+    drawn, so a restored state continues as the saved one would."""
+    rows = np.asarray(rows, dtype=np.int64).reshape(-1)
+    angles = np.asarray(angles, dtype=float).reshape(-1)
+    if rows.size == 0:
+        return
+    if not scene.has_hopper:
+        V.invalid("scene.left_end", scene.left_end, "'hopper' to restore a reservoir")
+    if angles.shape != rows.shape or not np.all(np.isfinite(angles)):
+        V.invalid("angles", angles.tolist(), f"{rows.size} finite angles (one per row)")
+    free = outside(world)
+    if np.any(rows < 0) or np.any(rows >= free.size) or not free[rows].all() \
+            or np.unique(rows).size != rows.size:
+        V.invalid("rows", rows.tolist(), "distinct indices of particles outside the trough "
+                  "and the hopper")
+    if level(world) + rows.size > scene.reservoir_capacity:
+        V.invalid("rows", rows.size, f"<= the hopper's free capacity "
+                  f"{scene.reservoir_capacity - level(world)}")
+    st = world.state
+    st[L.P_RESERVOIR, rows] = 1.0
+    st[L.P_INSERT_TH, rows] = angles
+    world.istate[L.I_RESERVOIR] += rows.size
 
 
 def inlet_slots(scene: Scene) -> np.ndarray:

@@ -14,10 +14,17 @@ This module owns two things (SI units: m, m/s, kg, s):
   per control interval into what the plant sees: the value ``delay`` seconds ago (whole
   control intervals), plus Gaussian noise, rounded to the quantum, and on a dropout the
   last delivered value again with ``valid = False``.  A sensor is deterministic given its
-  numpy Generator.
+  numpy Generator.  A sensor's value may be a scalar or a fixed-length vector (a height
+  profile, a scale's sample history): the noise is drawn per element, a dropout loses the
+  whole reading;
+* the **suite** of a plant's sensors, :class:`SensorSuite`: one :class:`SensorConfig` per
+  instrument (scale history, laser, camera profile, surface velocity, accelerometer
+  amplitude and frequency, hopper level) and the layout parameters (history length, laser
+  position, profile bins), with defaults after ``research/control_tasks.md`` (B4).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -26,8 +33,8 @@ import numpy as np
 
 from .. import validation as V
 
-__all__ = ["SensorConfig", "Sensor", "laser_height", "height_profile", "surface_velocity",
-           "tray_amplitude", "particle_tops"]
+__all__ = ["SensorConfig", "Sensor", "SensorSuite", "SENSOR_NAMES", "laser_height",
+           "height_profile", "surface_velocity", "tray_amplitude", "particle_tops"]
 
 
 @dataclass(frozen=True)
@@ -53,9 +60,17 @@ class SensorConfig:
 
 
 class Sensor:
-    """One instrument sampled once per control interval (see the module docstring)."""
+    """One instrument sampled once per control interval (see the module docstring).
+
+    Values are floats or 1-d arrays of a fixed length (set by :meth:`reset`); readings
+    have the same type.  Every :meth:`read` draws one dropout number and then the noise
+    (one normal per element), whether or not the sample is lost, so a dropout does not
+    shift later noise.
+    """
 
     def __init__(self, config: SensorConfig, interval: float, rng: np.random.Generator):
+        if not isinstance(config, SensorConfig):
+            V.invalid("config", config, "a vibrogym.plant.sensors.SensorConfig")
         self.config = config
         interval = V.number("interval", interval, "a finite number > 0 (s)", lambda v: v > 0)
         self.lag = int(round(config.delay / interval))       # control intervals
@@ -63,31 +78,124 @@ class Sensor:
         self._line: deque = deque(maxlen=self.lag + 1)
         self.last = 0.0
 
-    def reset(self, value: float) -> float:
-        """Start with the true ``value`` everywhere in the delay line; returns the reading."""
-        self._line.clear()
-        self._line.extend([float(value)] * (self.lag + 1))
-        self.last = self._instrument(float(value))
-        return self.last
+    @staticmethod
+    def _copy(value):
+        return np.array(value, dtype=float) if np.ndim(value) else float(value)
 
-    def read(self, value: float) -> tuple[float, bool]:
+    def reset(self, value):
+        """Start with the true ``value`` everywhere in the delay line; returns the reading."""
+        value = self._copy(value)
+        self._line.clear()
+        self._line.extend([value] * (self.lag + 1))
+        self.last = self._instrument(value)
+        return self._copy(self.last)
+
+    def read(self, value):
         """Push this interval's true ``value``; return (reading, valid)."""
-        self._line.append(float(value))
+        self._line.append(self._copy(value))
         delayed = self._line[0]
         # draw both numbers every time, so a dropout does not shift later noise
         lost = self.rng.random() < self.config.dropout
         noisy = self._instrument(delayed)
         if lost:
-            return self.last, False
+            return self._copy(self.last), False
         self.last = noisy
-        return noisy, True
+        return self._copy(noisy), True
 
-    def _instrument(self, value: float) -> float:
+    def _instrument(self, value):
         c = self.config
+        if np.ndim(value):
+            out = np.array(value, dtype=float)
+            if c.noise_std:
+                out = out + c.noise_std * self.rng.standard_normal(out.shape)
+            if c.quantum > 0:
+                out = c.quantum * np.floor(out / c.quantum + 0.5)
+            return out
         out = value + (c.noise_std * float(self.rng.standard_normal()) if c.noise_std else 0.0)
         if c.quantum > 0:
             out = c.quantum * math.floor(out / c.quantum + 0.5)
         return out
+
+
+# the instruments of a SensorSuite, in observation order (each a SensorConfig field)
+SENSOR_NAMES = ("scale", "laser", "profile", "surface_velocity", "amplitude", "frequency",
+                "hopper_level")
+
+
+@dataclass(frozen=True)
+class SensorSuite:
+    """The plant's sensors as an env observes them (``obs_mode="sensors"``), SI units.
+
+    One :class:`SensorConfig` per instrument, in the unit of its signal:
+
+    * ``scale`` (kg): the discharge scale's transmitted samples (the scale's own lag, noise
+      and resolution are its :class:`vibrogym.plant.ScaleConfig`; this adds transmission
+      delay, dropout or extra noise; default none);
+    * ``laser`` (m): bed height under a laser at ``laser_x`` (default 0.5 mm noise, 0.1 mm
+      resolution, after the research note);
+    * ``profile`` (m): a camera's bed height in ``profile_bins`` bins (1 mm noise, one
+      frame = one control interval of delay 0 by default);
+    * ``surface_velocity`` (m/s): the top layer's mean velocity along the trough relative
+      to the tray (5 mm/s noise, 0.05 s delay);
+    * ``amplitude`` (m) and ``frequency`` (Hz): the tray accelerometer (1 um, 0.1 Hz noise);
+    * ``hopper_level`` (particles): the reservoir's level sensor (1 particle noise).
+
+    ``scale_history``: samples of the scale in the observation (the last k, newest last);
+    ``laser_x`` (m from the tray's left end; None = 2/3 of the trough length);
+    ``profile_bins``: bins of the height profile.  :meth:`from_spec` builds one from an
+    env kwarg (a dict overriding fields; a sensor's entry a SensorConfig or a dict of its
+    fields, merged into the default).
+    """
+    scale: SensorConfig = SensorConfig()
+    laser: SensorConfig = SensorConfig(noise_std=0.5e-3, quantum=0.1e-3)
+    profile: SensorConfig = SensorConfig(noise_std=1e-3)
+    surface_velocity: SensorConfig = SensorConfig(noise_std=5e-3, delay=0.05)
+    amplitude: SensorConfig = SensorConfig(noise_std=1e-6)
+    frequency: SensorConfig = SensorConfig(noise_std=0.1)
+    hopper_level: SensorConfig = SensorConfig(noise_std=1.0)
+    scale_history: int = 10
+    laser_x: float | None = None
+    profile_bins: int = 8
+
+    def __post_init__(self):
+        for name in SENSOR_NAMES:
+            if not isinstance(getattr(self, name), SensorConfig):
+                V.invalid(f"sensors[{name!r}]", getattr(self, name),
+                          "a vibrogym.plant.sensors.SensorConfig or a dict of its fields")
+        V.integer("sensors['scale_history']", self.scale_history, "an integer in [1, 256]",
+                  lambda v: 1 <= v <= 256)
+        V.integer("sensors['profile_bins']", self.profile_bins, "an integer >= 1",
+                  lambda v: v >= 1)
+        object.__setattr__(self, "laser_x", V.number(
+            "sensors['laser_x']", self.laser_x, "None or a finite number >= 0 (m)",
+            lambda v: v >= 0, none_ok=True))
+
+    @classmethod
+    def from_spec(cls, spec) -> "SensorSuite":
+        """None -> the defaults; a SensorSuite as is; a dict -> the defaults with its entries
+        (unknown keys raise ``ValueError`` naming them)."""
+        if spec is None:
+            return cls()
+        if isinstance(spec, cls):
+            return spec
+        if not isinstance(spec, dict):
+            V.invalid("sensors", spec, "None, a vibrogym.plant.sensors.SensorSuite or a dict "
+                      "of its fields")
+        allowed = SENSOR_NAMES + ("scale_history", "laser_x", "profile_bins")
+        unknown = sorted(set(spec) - set(allowed))
+        if unknown:
+            V.invalid("sensors", spec, "a dict with keys among " + ", ".join(allowed)
+                      + " (unknown: " + ", ".join(map(repr, unknown)) + ")")
+        base = cls()
+        changes = {}
+        for key, value in spec.items():
+            if key in SENSOR_NAMES and isinstance(value, dict):
+                try:
+                    value = dataclasses.replace(getattr(base, key), **value)
+                except TypeError as exc:
+                    raise ValueError(f"sensors[{key!r}] = {value!r} is invalid: {exc}") from None
+            changes[key] = value
+        return dataclasses.replace(base, **changes)
 
 
 # ------------------------------------------------------------------ measurements
