@@ -6,7 +6,9 @@
   starting with "VibroConveyor"), single and vector env, random actions: the parts
   (hopper, trough, falling, scale, removed) sum to ``total`` at reset and every step
   (counts exactly, kg to 1e-12 relative), ``total`` stays the episode's particle count
-  times the particle mass, and an open-end scene really puts particles on the scale.
+  times the particle mass, and an open-end scene really puts particles on the scale;
+  a hopper-fed env (the feeder scene, setpoint and throughput task) with dumps into its
+  hopper: ``hopper`` is the reservoir's mass and ``total`` grows by exactly the dumps.
 """
 import math
 
@@ -24,9 +26,23 @@ OPEN = dict(SHORT_TROUGH, scene_overrides=dict(right_end="open", n_particles=10,
                                                trough_length=0.06, fill_width=0.04))
 THROUGHPUT = dict(SHORT_TROUGH, task="throughput",
                   scene_overrides=dict(n_particles=10, trough_length=0.06, fill_width=0.04))
+FEEDER = dict(scene="feeder", stiffness_scale=100.0, control_interval=0.02,
+              scene_overrides=dict(n_particles=16, trough_length=0.06, fill_width=0.06,
+                                   gate_height=0.021, gate_x=0.021, hopper_head=0.0))
 # (env id, kwargs, label): small configs of every id; the open end is the scale case
 CASES = [("VibroConveyor-v0", SMALL, "periodic"), ("VibroConveyor-v0", OPEN, "open"),
-         ("VibroConveyorThroughput-v0", THROUGHPUT, "recirculate")]
+         ("VibroConveyorThroughput-v0", THROUGHPUT, "recirculate"),
+         ("VibroConveyor-v0", FEEDER, "hopper"),
+         ("VibroConveyorThroughput-v0", FEEDER, "hopper-throughput")]
+FED = ("hopper", "hopper-throughput")
+
+
+def dump_some(env, rng):
+    """Dump 0-2 particles (as many as are outside the plant) into a hopper env; the count."""
+    u = env.unwrapped
+    n = min(int(rng.integers(0, 3)), u.sim.n_outside,
+            u.sim.scene.reservoir_capacity - u.sim.hopper_level)
+    return u.dump_into_hopper(n) if n else 0
 N_STEPS = 45
 
 
@@ -115,14 +131,23 @@ def test_single_env_mass_balance_holds_at_every_step_with_random_actions(env_id,
     env = gym.make(env_id, **kwargs)
     env.action_space.seed(1)
     obs, info = env.reset(seed=4)
-    sc = env.unwrapped.sim.scene
-    n, m = sc.n_particles, sc.particle_mass
+    sim = env.unwrapped.sim
+    sc = sim.scene
+    n, m = sc.n_particles - sim.n_outside, sc.particle_mass    # in the plant at reset
     check_balance(info["mass_balance"], info["mass_balance_counts"], n, m)
     peak = dict.fromkeys(PARTS, 0)
     tared = False
+    rng, dumped = np.random.default_rng(3), 0
     for k in range(N_STEPS):
         obs, _r, term, trunc, info = env.step(env.action_space.sample())
         check_balance(info["mass_balance"], info["mass_balance_counts"], n, m)
+        if label in FED:
+            assert info["mass_balance"]["hopper"] == pytest.approx(sim.hopper_mass, rel=1e-12)
+            taken = dump_some(env, rng)
+            n += taken
+            dumped += taken
+            now = env.unwrapped.plant_info()
+            check_balance(now["mass_balance"], now["mass_balance_counts"], n, m)
         for p in PARTS:
             peak[p] = max(peak[p], info["mass_balance_counts"][p])
         if label == "open" and not tared and info["mass_balance_counts"]["scale"] >= 2:
@@ -134,6 +159,8 @@ def test_single_env_mass_balance_holds_at_every_step_with_random_actions(env_id,
     if label == "open":
         assert "scale_reading" in info and peak["falling"] > 0 and peak["scale"] > 0 and tared
         assert info["mass_balance_counts"]["removed"] >= 2
+    elif label in FED:
+        assert dumped >= 2 and peak["falling"] > 0 and peak["scale"] > 0 and peak["hopper"] > 0
     else:
         assert "scale_reading" not in info
         assert info["mass_balance_counts"]["trough"] == n     # nothing leaves these troughs
@@ -146,9 +173,11 @@ def test_vector_env_mass_balance_holds_at_every_step_and_matches_the_single_env(
     rng = np.random.default_rng(2)
     acts = rng.uniform(-1, 1, size=(30, 2, 2)).astype(np.float32)
     _obs, infos = venv.reset(seed=7)
-    sc = venv.unwrapped.envs[0].sim.scene
-    n, m = sc.n_particles, sc.particle_mass
+    envs = venv.unwrapped.envs
+    m = envs[0].sim.scene.particle_mass
     readings = []
+    dumped = 0
+    expected = {}           # sub-env -> (its episode's ledger, particles in its plant)
 
     def check(infos):
         for i in range(2):
@@ -156,14 +185,29 @@ def test_vector_env_mass_balance_holds_at_every_step_and_matches_the_single_env(
             mb = {k: v[i] for k, v in infos["mass_balance"].items() if not k.startswith("_")}
             counts = {k: int(v[i]) for k, v in infos["mass_balance_counts"].items()
                       if not k.startswith("_")}
-            check_balance(mb, counts, n, m)
+            # the plant's particles, counted here: those in the trough and the hopper when the
+            # episode began (nothing falls at a reset) plus the dumps since
+            sim = envs[i].sim
+            if i not in expected or expected[i][0] is not envs[i].ledger:
+                expected[i] = [envs[i].ledger, sim.n_in_trough + sim.hopper_level]
+            check_balance(mb, counts, expected[i][1], m)
+            assert counts["hopper"] == sim.hopper_level
+            assert counts["trough"] == sim.n_in_trough
 
     check(infos)
     for a in acts:        # past the horizon of 15: autoreset steps checked too
         _obs, _r, _te, _tr, infos = venv.step(a)
         check(infos)
+        if label in FED:
+            for i, env in enumerate(envs):
+                if env.sim.n_outside:
+                    taken = env.dump_into_hopper(1)
+                    expected[i][1] += taken
+                    dumped += taken
         if label == "open":
             readings.append(infos["scale_reading"][1])
+    if label in FED:
+        assert dumped >= 2
     if label == "open":   # sub-env 1 (seed 8) is the single env with seed 8, scale included
         env = gym.make(env_id, **kwargs)
         env.reset(seed=8)

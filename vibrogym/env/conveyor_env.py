@@ -68,29 +68,57 @@ class VibroConveyorEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(-10, 10, (11,), float32)``; entries are scaled to about [-1, 1]
-    (values are clipped to the box).  v_s = ``velocity_scale`` (0.2 m/s),
+    ``Box(-10, 10, (n,), float32)``; entries are scaled to about [-1, 1]
+    (values are clipped to the box); ``env.unwrapped.obs_names`` names them.
+    ``obs_mode`` picks the layout: ``"privileged"`` (default; n = 11, the pile
+    statistics, quantities no plant measures) or ``"sensors"`` (what a plant
+    measures, with instrument faults).  v_s = ``velocity_scale`` (0.2 m/s),
     r = semi-major axis, L = trough length, Q_s = ``throughput_scale``
     (default fill mass * v_s / L, 0.64 kg/s for the throughput default).
 
-    | Num | Observation                                                      | Scale              |
-    |-----|------------------------------------------------------------------|--------------------|
-    | 0   | V_m over the last interval, relative to the vessel (m/s)         | / v_s              |
-    | 1   | setpoint task: setpoint for the next interval (m/s)              | / v_s              |
-    |     | throughput task: discharged mass per second, last interval (kg/s)| / Q_s              |
-    | 2   | setpoint task: setpoint - V_m (m/s)                              | / v_s              |
-    |     | throughput task: discharged mass per second since reset (kg/s)   | / Q_s              |
-    | 3   | pile centroid x from the vessel's left end (m; ~0 if periodic)   | 2 x / L - 1        |
-    | 4   | pile centroid height above the floor (m)                         | / (10 r)           |
-    | 5   | spread of x, standard deviation (m)                              | 2 s / L            |
-    | 6   | pile height, highest particle top above the floor (m)            | / (20 r)           |
-    | 7   | fraction of particles in flight (touching nothing)               | 2 p - 1            |
-    | 8   | kinetic energy as rms speed sqrt(2 KE / M), lab frame (m/s)      | / v_s              |
-    | 9   | current amplitude (m; 0 at reset gives -1.14 by default)         | range -> [-1, 1]   |
-    | 10  | current frequency (Hz)                                           | range -> [-1, 1]   |
+    **obs_mode = "privileged"**
+
+    | Num | Name                | Observation                                                      | Scale              |
+    |-----|---------------------|------------------------------------------------------------------|--------------------|
+    | 0   | conveying_velocity  | V_m over the last interval, relative to the vessel (m/s)         | / v_s              |
+    | 1   | setpoint            | setpoint task: setpoint for the next interval (m/s)              | / v_s              |
+    |     | throughput          | throughput task: discharged mass per second, last interval (kg/s)| / Q_s              |
+    | 2   | setpoint_error      | setpoint task: setpoint - V_m (m/s)                              | / v_s              |
+    |     | mean_throughput     | throughput task: discharged mass per second since reset (kg/s)   | / Q_s              |
+    | 3   | centroid_x          | pile centroid x from the vessel's left end (m; ~0 if periodic)   | 2 x / L - 1        |
+    | 4   | centroid_y          | pile centroid height above the floor (m)                         | / (10 r)           |
+    | 5   | spread_x            | spread of x, standard deviation (m)                              | 2 s / L            |
+    | 6   | height              | pile height, highest particle top above the floor (m)            | / (20 r)           |
+    | 7   | in_flight           | fraction of particles in flight (touching nothing)               | 2 p - 1            |
+    | 8   | rms_speed           | kinetic energy as rms speed sqrt(2 KE / M), lab frame (m/s)      | / v_s              |
+    | 9   | amplitude           | current amplitude (m; 0 at reset gives -1.14 by default)         | range -> [-1, 1]   |
+    | 10  | frequency           | current frequency (Hz)                                           | range -> [-1, 1]   |
 
     "range -> [-1, 1]" is linear, 2 (a - a_lo) / (a_hi - a_lo) - 1 (f likewise).
     Entries 3-8 are 0 when no particle is left in the trough.
+
+    **obs_mode = "sensors"** (defaults: k = 10 scale samples, n_b = 8 profile bins; n = 31
+    for the setpoint task, 30 for the throughput task, which has no ``setpoint`` entry).
+    Each instrument is read once per step through ``vibrogym.plant.sensors.Sensor``
+    (Gaussian noise, delay in whole control intervals, quantisation, dropout: a lost
+    reading repeats the last one and its ``valid_*`` flag is 0) with the settings of
+    ``sensors`` (a ``vibrogym.plant.sensors.SensorSuite``; defaults in its docstring).
+    M_f = fill mass, n_particles * m (kg); C = hopper capacity (particles).
+
+    | Num          | Name                                 | Observation                                                          | Scale              |
+    |--------------|--------------------------------------|----------------------------------------------------------------------|--------------------|
+    | 0 .. k-1     | scale_history_0 .. scale_history_9   | the scale's last k transmitted samples, oldest first (kg; 0 without a scale) | / M_f       |
+    | k            | laser_height                         | bed height under a laser at ``laser_x`` (default 2/3 L) (m)          | / (10 r)           |
+    | k+1 .. k+n_b | profile_0 .. profile_7               | camera: highest particle top in n_b equal bins along the trough (m)  | / (10 r)           |
+    | k+n_b+1      | surface_velocity                     | top layer's mean velocity along the trough, relative to the tray (m/s) | / v_s            |
+    | k+n_b+2      | amplitude                            | accelerometer: tray amplitude (m)                                    | range -> [-1, 1]   |
+    | k+n_b+3      | frequency                            | accelerometer: tray frequency (Hz)                                   | range -> [-1, 1]   |
+    | k+n_b+4      | hopper_level                         | reservoir level (particles; 0 without a hopper)                      | / C                |
+    | k+n_b+5      | setpoint                             | setpoint task only: setpoint for the next interval (m/s)             | / v_s              |
+    | next 7       | valid_scale .. valid_hopper_level    | 1 = fresh reading, 0 = dropped (held): scale, laser, profile, surface_velocity, amplitude, frequency, hopper_level | 1 / 0 |
+
+    The sensor noise comes from a Generator spawned from ``np_random`` at each reset: the
+    same seed gives the same observations, single env and vector env alike.
 
     ## Rewards
 
@@ -132,8 +160,8 @@ class VibroConveyorEnv(gym.Env):
 
     Truncation after ``max_episode_steps`` = 100 steps (5 s simulated at the
     default 0.05 s interval), by the ``TimeLimit`` wrapper of ``gymnasium.make``.
-    Termination when no particle is left in the trough (possible only in a
-    scene with an open end).  An unstable simulation raises
+    Termination when no particle is left in the trough nor in a hopper (possible only
+    in a scene with an open end).  An unstable simulation raises
     ``vibrogym.SimulationUnstable`` (never a silent garbage state).
 
     ## Arguments
@@ -177,6 +205,24 @@ class VibroConveyorEnv(gym.Env):
       50 Hz), no scale otherwise; False = no scale; a ``ScaleConfig`` or a dict of its
       fields (a ``ValueError`` unless ``right_end`` is "open").  Its noise Generator is
       spawned from ``np_random`` at each reset.  ``env.unwrapped.tare_scale()`` empties it.
+    * ``obs_mode`` ("privileged" | "sensors") and ``sensors`` (with "sensors" only: None =
+      the default ``SensorSuite``, a ``SensorSuite``, or a dict of its fields where a
+      sensor's entry may be a dict of ``SensorConfig`` fields merged into its default,
+      e.g. ``sensors={"laser": {"noise_std": 1e-3, "dropout": 0.05}, "profile_bins": 4}``).
+
+    ## Hopper
+
+    A scene with ``left_end = "hopper"`` (e.g. ``scene="feeder"``: a hopper and gate at the
+    left end, an open right end over the scale) is choke-fed from a reservoir
+    (docs/hopper.md).  Its settled piles carry the reservoir (particles and insertion
+    angles) and the active mask.  ``env.unwrapped.dump_into_hopper(n, overflow="raise")``
+    puts n particles of new material into the reservoir (from the particle slots outside
+    the plant: discharged ones; beyond the free capacity ``ValueError``, or with
+    ``overflow="spill"`` the excess is refused; returns the count taken) and
+    ``env.unwrapped.refill_hopper()`` fills it to capacity; both record a refill of the
+    mass balance, the only change of its ``total``; their insertion angles come from a
+    Generator spawned from ``np_random``.  With the throughput task a hopper scene keeps
+    its open end (no recirculation).
 
     Reset options: the physical parameters above, ``setpoint``, ``schedule``
     (or ``setpoint_schedule``), ``setpoint_step``, ``setpoint_step_time`` and
@@ -187,14 +233,15 @@ class VibroConveyorEnv(gym.Env):
 
     ``reset`` and every ``step`` give, besides the keys above:
 
-    * ``mass_balance``: dict in kg -- ``hopper`` (0: no hopper yet), ``trough`` (active
+    * ``mass_balance``: dict in kg -- ``hopper`` (the reservoir; 0 without one), ``trough`` (active
       particles), ``falling`` (discharged over an open end, not landed), ``scale``
       (landed since the last tare), ``removed`` (tared away, discharged with no scale, or
       lost over an open left end) and ``total``; the parts sum to ``total`` (particle
       counts times the particle mass), and ``total`` is the episode's particle count
-      times the mass (only a hopper refill would change it).  A recirculating end re-feeds
+      times the mass plus the hopper refills (dumps), the only change.  A recirculating end re-feeds
       particles at once: they stay in ``trough``.  ``mass_balance_counts``: the same in
       particles (integers, summing exactly).
+    * ``hopper_level``: particles in the hopper reservoir (0 without one).
     * ``scale_reading`` (with a scale): the scale's held sample (kg) at the interval's end.
     * Each step also: ``time``, ``conveying_velocity``, ``throughput``, ``n_discharged``,
       ``amplitude``, ``frequency``, ``amplitude_requested``, ``acceleration``,
