@@ -294,7 +294,7 @@ def test_falling_particles_follow_the_ballistic_path_from_the_lip():
         if u.scale.n_falling:
             break
     geo = plant_geometry(u.sim, u.scale)
-    assert len(geo.falling) >= 1
+    assert len(geo.falling) == u.scale.n_falling >= 1
     idx, t_out = u.sim.discharged_since(u.sim.time - u.scale.config.fall_time(9.81))
     pos, vel = u.sim.discharge_state(idx)
     tau = u.sim.time - t_out
@@ -302,6 +302,10 @@ def test_falling_particles_follow_the_ballistic_path_from_the_lip():
     expect = pos + vel * tau[:, None] - 0.5 * g * tau[:, None] ** 2 * np.array([0.0, 1.0])
     for p in geo.falling:            # a horizontal trough: the lab vertical is the y axis
         assert np.min(np.abs(expect - p).max(axis=1)) < 1e-12
+    drawn = geo.falling
+    assert u.refill_hopper() >= 1    # reuses the falling particles' slots: still drawn
+    geo = plant_geometry(u.sim, u.scale)
+    assert np.array_equal(geo.falling, drawn)
     assert np.all(geo.falling[:, 1] > -u.scale.config.drop_height - 1e-9 - 0.02)
     x0, x1, y0, y1 = geo.scale_box
     assert y1 == -u.scale.config.drop_height and x0 < u.sim.scene.trough_length < x1

@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 from . import validation as V
-from .dem import layout as L_
 
 __all__ = ["SceneGeometry", "PlantGeometry", "scene_geometry", "plant_geometry",
            "draw_scene", "save_flow_pattern"]
@@ -113,20 +112,14 @@ def plant_geometry(sim, scale=None, drop_height: float | None = None) -> PlantGe
         box = (L - r, L + (SCALE_WIDTH - 1.0) * r, -drop_height - 6.0 * r, -drop_height)
     if scale is not None:
         reading = scale.reading
-        st = sim.world.state
-        t_out = st[L_.P_T_OUT]
-        idx = np.flatnonzero((st[L_.P_ACTIVE] == 0.0) & (st[L_.P_RESERVOIR] == 0.0)
-                             & (t_out >= 0.0) & (t_out <= sim.time))
-        if idx.size:
-            pos, vel = sim.discharge_state(idx)
+        t_out, pos, vel, th = scale.falling_states   # the lip states (slots may be reused)
+        ok = np.isfinite(pos).all(axis=1) & (t_out <= sim.time)
+        if ok.any():
             a = sc.trough_angle
             up = np.array([np.sin(a), np.cos(a)])            # lab vertical, trough axes
-            v_up = vel @ up
-            tau = sim.time - t_out[idx]
-            airborne = tau < scale.config.fall_time(sc.gravity, v_up)
-            tau = tau[airborne, None]
-            falling = pos[airborne] + vel[airborne] * tau - 0.5 * sc.gravity * tau ** 2 * up
-            angles = st[L_.P_TH, idx[airborne]].copy()
+            tau = (sim.time - t_out[ok])[:, None]
+            falling = pos[ok] + vel[ok] * tau - 0.5 * sc.gravity * tau ** 2 * up
+            angles = th[ok]
     return PlantGeometry(hopper, float(fill), int(level), gate, falling, angles, box,
                          float(reading), float(full))
 
@@ -190,7 +183,7 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
     V.choice("color_by", color_by, COLOR_BY)
     import matplotlib.pyplot as plt
     from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Ellipse
+    from matplotlib.patches import Ellipse, Rectangle
 
     if ax is None:
         _fig, ax = plt.subplots(figsize=(10, 3))
@@ -254,8 +247,11 @@ def draw_scene(sim, ax=None, *, color_by: str = "speed", title: str | None = Non
 
     ax.set_xlim(x_lo, x_hi)
     y_lo = Y_mm - 0.6 * r_mm
-    ax.axhspan(y_lo - 10.0 * r_mm, Y_mm, xmin=0, xmax=1, color="0.85", zorder=0)  # vessel
-    if y_bottom is not None:
+    if y_bottom is None:
+        ax.axhspan(y_lo - 10.0 * r_mm, Y_mm, color="0.85", zorder=0)   # the vessel body
+    else:               # a tray 1.5 r thick above the scale
+        ax.add_patch(Rectangle((floor[0], Y_mm - 1.5 * r_mm), floor[1] - floor[0],
+                               1.5 * r_mm, color="0.85", zorder=0))
         y_lo = y_bottom - r_mm
     ax.set_ylim(y_lo, max(Y_mm + wall_h, y_top) + r_mm)
     ax.set_aspect("equal")

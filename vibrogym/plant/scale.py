@@ -120,6 +120,7 @@ class DischargeScale:
         self.n_removed = 0
         self._land_t = np.zeros(0)                 # landing times (s) of falling particles, sorted
         self._land_m = np.zeros(0)                 # their masses (kg)
+        self._land_s = np.zeros((0, 6))            # their (t_out, x, y, vx, vy, theta) at the lip
         self._tick = math.floor(self.time * config.sample_rate + _TICK_EPS)
         self._history: deque = deque(maxlen=HISTORY_LENGTH)
         self.reading = self._sample(self.time)     # a first sample at t0
@@ -146,6 +147,15 @@ class DischargeScale:
         """Landing times (s) of the particles still falling, sorted."""
         return self._land_t.copy()
 
+    @property
+    def falling_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The particles still falling, in landing order: (discharge times s, lip centres
+        (k, 2) m and velocities (k, 2) m/s in the trough axes, angles (k,) rad); NaN where
+        :meth:`discharge` was not given ``lip_states``.  Kept here, not in the simulation,
+        because a discharged particle's slot may be reused (a hopper refill) in flight."""
+        s = self._land_s
+        return s[:, 0].copy(), s[:, 1:3].copy(), s[:, 3:5].copy(), s[:, 5].copy()
+
     def history(self, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The last ``k`` samples (all kept, at most 256, if None): (times s, values kg)."""
         items = list(self._history)
@@ -159,10 +169,12 @@ class DischargeScale:
         return np.array(t), np.array(v)
 
     # ---------------------------------------------------------- events
-    def discharge(self, times, masses, v_up=None) -> None:
+    def discharge(self, times, masses, v_up=None, lip_states=None) -> None:
         """Queue particles that left the lip at ``times`` (s, each >= :attr:`time`) with
         ``masses`` (kg, scalar or one each); ``v_up``: their upward lab-frame velocity at
-        the lip (m/s), used by ``fall_model="ballistic"`` (None = 0)."""
+        the lip (m/s), used by ``fall_model="ballistic"`` (None = 0); ``lip_states``:
+        (k, 5) rows (x, y, vx, vy, theta) at the lip, kept for pictures
+        (:attr:`falling_states`; None = unknown)."""
         t = np.asarray(times, dtype=float).reshape(-1)
         if t.size == 0:
             return
@@ -177,10 +189,13 @@ class DischargeScale:
         if not np.all(np.isfinite(v)):
             V.invalid("v_up", v.tolist(), "finite velocities (m/s)")
         land = t + self.config.fall_time(self.gravity, v)
+        lip = np.full((t.size, 5), np.nan) if lip_states is None else \
+            np.asarray(lip_states, dtype=float).reshape(t.size, 5)
         all_t = np.concatenate([self._land_t, land])
         all_m = np.concatenate([self._land_m, m])
+        all_s = np.concatenate([self._land_s, np.column_stack([t, lip])])
         order = np.argsort(all_t, kind="stable")
-        self._land_t, self._land_m = all_t[order], all_m[order]
+        self._land_t, self._land_m, self._land_s = all_t[order], all_m[order], all_s[order]
 
     def advance(self, t_end: float) -> float:
         """Integrate to ``t_end`` (s, >= :attr:`time`); returns the reading (kg) there.
@@ -202,6 +217,7 @@ class DischargeScale:
                 self.landed_mass += float(self._land_m[0])
                 self.n_landed += 1
                 self._land_t, self._land_m = self._land_t[1:], self._land_m[1:]
+                self._land_s = self._land_s[1:]
             elif t_tick < math.inf:
                 self._tick += 1
                 self._evolve(min(t_tick, t_end))     # a tick rounded just past t_end: at t_end
@@ -220,12 +236,13 @@ class DischargeScale:
         at the lip, then :meth:`advance` to ``sim.time``.  Returns the reading (kg)."""
         idx, times = sim.discharged_since(t_from)
         v_up = None
-        if idx.size and self.config.fall_model == "ballistic":
-            _pos, vel = sim.discharge_state(idx)
-            alpha = sim.scene.trough_angle      # trough frame: x along the floor, y normal
-            v_up = vel[:, 0] * math.sin(alpha) + vel[:, 1] * math.cos(alpha)
         if idx.size:
-            self.discharge(times, sim.world.state[L.P_M, idx], v_up)
+            pos, vel = sim.discharge_state(idx)
+            if self.config.fall_model == "ballistic":
+                alpha = sim.scene.trough_angle      # trough frame: x along the floor, y normal
+                v_up = vel[:, 0] * math.sin(alpha) + vel[:, 1] * math.cos(alpha)
+            lip = np.column_stack([pos, vel, sim.world.state[L.P_TH, idx]])
+            self.discharge(times, sim.world.state[L.P_M, idx], v_up, lip)
         return self.advance(sim.time)
 
     def tare(self) -> float:
