@@ -1,6 +1,7 @@
 """Environment throughput: env-steps/s and real-time factor (``docs/env.md``).
 
     python benchmarks/env_speed.py [--seconds 5] [--markdown out.md]
+    python benchmarks/env_speed.py --feeder [--seconds 10] [--markdown out.md]
 
 Measured with ``gymnasium.utils.performance`` on ``VibroConveyor-v0`` (the
 default periodic bed of 40 paper particles, 0.05 s control interval):
@@ -9,6 +10,15 @@ SB3's ``SubprocVecEnv`` of single envs (N = 2, one process per core), each at
 the ``fast`` (the env's default) and ``paper`` fidelity presets (envs/fidelity/,
 docs/speed_accuracy.md).  Real-time factor = simulated seconds per wall second.
 Environments are warmed up (numba compile, pile cache) before timing.
+
+``--feeder``: the plant scene instead (``scene="feeder"``: hopper, 3-diameter gate, 0.2 m
+trough, open end over the discharge scale, 200 particles of p = 0.81, docs/hopper.md),
+single env and native vector env N = 16, in both observation modes, random actions
+with the hopper refilled every 20 steps (so it never runs dry), and the kernel alone on
+the same bed (``Simulation.step`` after 1 s at the paper drive) at the env's ``fast``
+fidelity and at paper stiffness.  Particle-steps count the particles in the trough
+(inactive reservoir particles cost next to nothing): for the envs the sum over steps of
+``info["n_active"]`` times the DEM steps per interval, so it includes all Python overhead.
 """
 from __future__ import annotations
 
@@ -74,11 +84,106 @@ def subproc(kwargs, n, seconds):
     return rate
 
 
+FEEDER_ID = "vibrogym:VibroConveyor-v0"
+PAPER_DRIVE = (1e-4, 100.0, 30.0)
+
+
+def feeder_env(n, seconds, obs_mode, threads=2):
+    """env-steps/s and particle-steps/s of the feeder env (n = 1: single env, else the
+    native vector env with n sub-envs on ``threads`` numba threads)."""
+    import numpy as np
+    nb.set_num_threads(min(threads, nb.config.NUMBA_NUM_THREADS))
+    kw = dict(scene="feeder", obs_mode=obs_mode)
+    env = gym.make(FEEDER_ID, **kw) if n == 1 else gym.make_vec(FEEDER_ID, num_envs=n, **kw)
+    subs = [env.unwrapped] if n == 1 else env.unwrapped.envs
+    warm(env)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    steps, p_steps, k = 0, 0.0, 0
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        act = rng.uniform(-1, 1, size=env.action_space.shape).astype(np.float32)
+        _o, _r, term, trunc, info = env.step(act)
+        k += 1
+        if n == 1:
+            p_steps += info["n_active"] * subs[0].steps_per_interval
+            if term or trunc:
+                env.reset()
+        else:
+            p_steps += float(np.sum(info["n_active"])) * subs[0].steps_per_interval
+        if k % 20 == 0:
+            for e in subs:
+                e.refill_hopper()
+        steps += n
+    wall = time.perf_counter() - start
+    dt = subs[0].sim.dt
+    return steps / wall, p_steps / wall, dt, subs[0].steps_per_interval
+
+
+def feeder_kernel(fidelity, particle_steps=1e7, warmup=1.0):
+    """particle-steps/s of ``Simulation.step`` (one core) on the feeder bed after ``warmup``
+    s at the paper drive: the env's pile at ``fast`` fidelity, or ``fidelity="paper"``: the
+    scene itself (paper stiffness) settled from scratch and driven ``warmup`` / 2 s."""
+    from vibrogym.simulation import Simulation
+    if fidelity == "paper":
+        sim = Simulation(vibrogym.load_scene("feeder"), seed=0)
+        warmup = 0.5 * warmup
+    else:
+        env = gym.make(FEEDER_ID, scene="feeder").unwrapped
+        env.reset(seed=0, options={"pile_index": 0})
+        sim = env.sim
+    sim.set_drive(*PAPER_DRIVE)
+    sim.advance(warmup)
+    sim.refill_hopper()
+    n0 = sim.n_in_trough
+    steps = max(200, int(particle_steps / max(n0, 1)))
+    t0 = time.perf_counter()
+    sim.step(steps)
+    wall = time.perf_counter() - t0
+    n_act = 0.5 * (n0 + sim.n_in_trough)
+    return n_act * steps / wall, steps / wall, sim.dt, n_act
+
+
+def main_feeder(args):
+    import os
+    from vibrogym.studies.bench import measure_single
+    ref = measure_single(0.81, 105, 1e7)      # the `vibrogym bench` row, under the same load
+    rows = [("reference: `vibrogym bench` periodic bed p = 0.81, n = 105, paper stiffness",
+             "105", "-", ref["particle_steps_per_s"])]
+    print(rows[-1], flush=True)
+    for fid in ("fast", "paper"):
+        ps, st, dt, n_act = feeder_kernel(fid)
+        rows.append((f"kernel `Simulation.step`, {fid} fidelity (dt = {dt:.3g} s)",
+                     f"{n_act:.0f} active", "-", ps))
+        print(rows[-1], flush=True)
+    for mode in ("privileged", "sensors"):
+        for n in (1, 16):
+            rate, ps, dt, k = feeder_env(n, args.seconds, mode)
+            name = "single env" if n == 1 else f"native vector env N={n} (2 threads)"
+            rows.append((f"{name}, obs_mode={mode} (fast, dt = {dt:.3g} s, {k} DEM steps/step)",
+                         "mean over the run", rate, ps))
+            print(rows[-1], flush=True)
+    load = os.getloadavg()
+    table = ["| case | particles | env-steps/s | particle-steps/s |", "|---|---|---|---|"]
+    table += [f"| {a} | {b} | {c if isinstance(c, str) else f'{c:.1f}'} | {d:.3g} |"
+              for a, b, c, d in rows]
+    text = "\n".join(table) + f"\n\nLoad average at the end: {load[0]:.2f} / {load[1]:.2f} / " \
+        f"{load[2]:.2f} (1 / 5 / 15 min) on {os.cpu_count()} cores.\n"
+    if args.markdown:
+        with open(args.markdown, "w") as fh:
+            fh.write(text)
+    print(text)
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0, help="timing window per case (s)")
     parser.add_argument("--markdown", default=None, help="write the table to this file")
+    parser.add_argument("--feeder", action="store_true", help="the feeder plant scene")
     args = parser.parse_args(argv)
+    if args.feeder:
+        return main_feeder(args)
     rows = []
     for label, kwargs in SETTINGS.items():
         ci = control_interval(kwargs)
