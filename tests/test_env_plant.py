@@ -180,19 +180,29 @@ def test_sensor_obs_is_deterministic_per_seed_and_noisy_across_seeds():
     assert not np.array_equal(a, c)      # same pile and actions: only the sensor noise differs
 
 
-def test_vector_env_equals_single_env_in_sensors_mode():
+def test_vector_env_equals_single_env_in_sensors_mode_with_dumps():
     n, steps = 2, 12
     venv = gym.make_vec("VibroConveyor-v0", num_envs=n, max_episode_steps=8,
                         obs_mode="sensors", **FEEDER)
     acts = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+    def dump(env):                    # dumps drawn from each env's own seeded generator
+        if env.sim.n_outside:
+            env.dump_into_hopper(1)
+
     obs_v = [venv.reset(seed=11)[0]]
-    obs_v += [venv.step(a)[0] for a in acts]
+    for a in acts:
+        obs_v.append(venv.step(a)[0])
+        for sub in venv.unwrapped.envs:
+            dump(sub)
     obs_v = np.array(obs_v)
     for i in range(n):
         env = feeder(obs_mode="sensors")
         single = [env.reset(seed=11 + i)[0]]
-        single += [env.step(a[i])[0] for a in acts[:8]]   # up to the vector env's horizon
+        for a in acts[:8]:                                # up to the vector env's horizon
+            single.append(env.step(a[i])[0])
+            dump(env.unwrapped)
         assert np.array_equal(obs_v[:9, i], np.array(single))
+        assert env.unwrapped.ledger.n_refilled > 0
     from vibrogym.env.sb3_adapter import SB3VecEnv
     sb3 = SB3VecEnv(gym.make_vec("VibroConveyor-v0", num_envs=n, autoreset_mode="same_step",
                                  max_episode_steps=3, obs_mode="sensors", **FEEDER))

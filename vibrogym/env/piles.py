@@ -10,7 +10,9 @@ parameters is settled starting from that scene's pile (``donor_scene``).
 A pile also carries the plant state ``place`` alone would lose: which particles are in
 the trough (``active``; the others are outside the plant) and, for a ``left_end =
 "hopper"`` scene, the reservoir (its particles and their pre-drawn insertion angles,
-:func:`vibrogym.plant.hopper.reservoir_state`), restored exactly after ``place``.
+:func:`vibrogym.plant.hopper.reservoir_state`), restored exactly after ``place``.  Not
+carried: the inlet's time of its last insertion (a reset starts a new clock at t = 0, so
+the first insertion may come at once instead of up to ``min_insertion_interval`` later).
 """
 from __future__ import annotations
 
