@@ -20,8 +20,10 @@ from ..measurement import snapshot
 from ..simulation import Simulation
 from . import task as core
 from .config import PHYSICAL_PARAMS, EnvConfig
+from ..plant.sensors import SensorSuite
 from .piles import PILES, donor_scene
 from .render import FrameRenderer
+from .sensor_obs import SensorObserver, sensor_obs_names
 
 __all__ = ["VibroConveyorEnv"]
 
@@ -66,29 +68,57 @@ class VibroConveyorEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(-10, 10, (11,), float32)``; entries are scaled to about [-1, 1]
-    (values are clipped to the box).  v_s = ``velocity_scale`` (0.2 m/s),
+    ``Box(-10, 10, (n,), float32)``; entries are scaled to about [-1, 1]
+    (values are clipped to the box); ``env.unwrapped.obs_names`` names them.
+    ``obs_mode`` picks the layout: ``"privileged"`` (default; n = 11, the pile
+    statistics, quantities no plant measures) or ``"sensors"`` (what a plant
+    measures, with instrument faults).  v_s = ``velocity_scale`` (0.2 m/s),
     r = semi-major axis, L = trough length, Q_s = ``throughput_scale``
     (default fill mass * v_s / L, 0.64 kg/s for the throughput default).
 
-    | Num | Observation                                                      | Scale              |
-    |-----|------------------------------------------------------------------|--------------------|
-    | 0   | V_m over the last interval, relative to the vessel (m/s)         | / v_s              |
-    | 1   | setpoint task: setpoint for the next interval (m/s)              | / v_s              |
-    |     | throughput task: discharged mass per second, last interval (kg/s)| / Q_s              |
-    | 2   | setpoint task: setpoint - V_m (m/s)                              | / v_s              |
-    |     | throughput task: discharged mass per second since reset (kg/s)   | / Q_s              |
-    | 3   | pile centroid x from the vessel's left end (m; ~0 if periodic)   | 2 x / L - 1        |
-    | 4   | pile centroid height above the floor (m)                         | / (10 r)           |
-    | 5   | spread of x, standard deviation (m)                              | 2 s / L            |
-    | 6   | pile height, highest particle top above the floor (m)            | / (20 r)           |
-    | 7   | fraction of particles in flight (touching nothing)               | 2 p - 1            |
-    | 8   | kinetic energy as rms speed sqrt(2 KE / M), lab frame (m/s)      | / v_s              |
-    | 9   | current amplitude (m; 0 at reset gives -1.14 by default)         | range -> [-1, 1]   |
-    | 10  | current frequency (Hz)                                           | range -> [-1, 1]   |
+    **obs_mode = "privileged"**
+
+    | Num | Name                | Observation                                                      | Scale              |
+    |-----|---------------------|------------------------------------------------------------------|--------------------|
+    | 0   | conveying_velocity  | V_m over the last interval, relative to the vessel (m/s)         | / v_s              |
+    | 1   | setpoint            | setpoint task: setpoint for the next interval (m/s)              | / v_s              |
+    |     | throughput          | throughput task: discharged mass per second, last interval (kg/s)| / Q_s              |
+    | 2   | setpoint_error      | setpoint task: setpoint - V_m (m/s)                              | / v_s              |
+    |     | mean_throughput     | throughput task: discharged mass per second since reset (kg/s)   | / Q_s              |
+    | 3   | centroid_x          | pile centroid x from the vessel's left end (m; ~0 if periodic)   | 2 x / L - 1        |
+    | 4   | centroid_y          | pile centroid height above the floor (m)                         | / (10 r)           |
+    | 5   | spread_x            | spread of x, standard deviation (m)                              | 2 s / L            |
+    | 6   | height              | pile height, highest particle top above the floor (m)            | / (20 r)           |
+    | 7   | in_flight           | fraction of particles in flight (touching nothing)               | 2 p - 1            |
+    | 8   | rms_speed           | kinetic energy as rms speed sqrt(2 KE / M), lab frame (m/s)      | / v_s              |
+    | 9   | amplitude           | current amplitude (m; 0 at reset gives -1.14 by default)         | range -> [-1, 1]   |
+    | 10  | frequency           | current frequency (Hz)                                           | range -> [-1, 1]   |
 
     "range -> [-1, 1]" is linear, 2 (a - a_lo) / (a_hi - a_lo) - 1 (f likewise).
     Entries 3-8 are 0 when no particle is left in the trough.
+
+    **obs_mode = "sensors"** (defaults: k = 10 scale samples, n_b = 8 profile bins; n = 31
+    for the setpoint task, 30 for the throughput task, which has no ``setpoint`` entry).
+    Each instrument is read once per step through ``vibrogym.plant.sensors.Sensor``
+    (Gaussian noise, delay in whole control intervals, quantisation, dropout: a lost
+    reading repeats the last one and its ``valid_*`` flag is 0) with the settings of
+    ``sensors`` (a ``vibrogym.plant.sensors.SensorSuite``; defaults in its docstring).
+    M_f = fill mass, n_particles * m (kg); C = hopper capacity (particles).
+
+    | Num          | Name                                 | Observation                                                          | Scale              |
+    |--------------|--------------------------------------|----------------------------------------------------------------------|--------------------|
+    | 0 .. k-1     | scale_history_0 .. scale_history_9   | the scale's last k transmitted samples, oldest first (kg; 0 without a scale) | / M_f       |
+    | k            | laser_height                         | bed height under a laser at ``laser_x`` (default 2/3 L) (m)          | / (10 r)           |
+    | k+1 .. k+n_b | profile_0 .. profile_7               | camera: highest particle top in n_b equal bins along the trough (m)  | / (10 r)           |
+    | k+n_b+1      | surface_velocity                     | top layer's mean velocity along the trough, relative to the tray (m/s) | / v_s            |
+    | k+n_b+2      | amplitude                            | accelerometer: tray amplitude (m)                                    | range -> [-1, 1]   |
+    | k+n_b+3      | frequency                            | accelerometer: tray frequency (Hz)                                   | range -> [-1, 1]   |
+    | k+n_b+4      | hopper_level                         | reservoir level (particles; 0 without a hopper)                      | / C                |
+    | k+n_b+5      | setpoint                             | setpoint task only: setpoint for the next interval (m/s)             | / v_s              |
+    | next 7       | valid_scale .. valid_hopper_level    | 1 = fresh reading, 0 = dropped (held): scale, laser, profile, surface_velocity, amplitude, frequency, hopper_level | 1 / 0 |
+
+    The sensor noise comes from a Generator spawned from ``np_random`` at each reset: the
+    same seed gives the same observations, single env and vector env alike.
 
     ## Rewards
 
@@ -130,8 +160,8 @@ class VibroConveyorEnv(gym.Env):
 
     Truncation after ``max_episode_steps`` = 100 steps (5 s simulated at the
     default 0.05 s interval), by the ``TimeLimit`` wrapper of ``gymnasium.make``.
-    Termination when no particle is left in the trough (possible only in a
-    scene with an open end).  An unstable simulation raises
+    Termination when no particle is left in the trough nor in a hopper (possible only
+    in a scene with an open end).  An unstable simulation raises
     ``vibrogym.SimulationUnstable`` (never a silent garbage state).
 
     ## Arguments
@@ -175,6 +205,24 @@ class VibroConveyorEnv(gym.Env):
       50 Hz), no scale otherwise; False = no scale; a ``ScaleConfig`` or a dict of its
       fields (a ``ValueError`` unless ``right_end`` is "open").  Its noise Generator is
       spawned from ``np_random`` at each reset.  ``env.unwrapped.tare_scale()`` empties it.
+    * ``obs_mode`` ("privileged" | "sensors") and ``sensors`` (with "sensors" only: None =
+      the default ``SensorSuite``, a ``SensorSuite``, or a dict of its fields where a
+      sensor's entry may be a dict of ``SensorConfig`` fields merged into its default,
+      e.g. ``sensors={"laser": {"noise_std": 1e-3, "dropout": 0.05}, "profile_bins": 4}``).
+
+    ## Hopper
+
+    A scene with ``left_end = "hopper"`` (e.g. ``scene="feeder"``: a hopper and gate at the
+    left end, an open right end over the scale) is choke-fed from a reservoir
+    (docs/hopper.md).  Its settled piles carry the reservoir (particles and insertion
+    angles) and the active mask.  ``env.unwrapped.dump_into_hopper(n, overflow="raise")``
+    puts n particles of new material into the reservoir (from the particle slots outside
+    the plant: discharged ones; beyond the free capacity ``ValueError``, or with
+    ``overflow="spill"`` the excess is refused; returns the count taken) and
+    ``env.unwrapped.refill_hopper()`` fills it to capacity; both record a refill of the
+    mass balance, the only change of its ``total``; their insertion angles come from a
+    Generator spawned from ``np_random``.  With the throughput task a hopper scene keeps
+    its open end (no recirculation).
 
     Reset options: the physical parameters above, ``setpoint``, ``schedule``
     (or ``setpoint_schedule``), ``setpoint_step``, ``setpoint_step_time`` and
@@ -185,14 +233,15 @@ class VibroConveyorEnv(gym.Env):
 
     ``reset`` and every ``step`` give, besides the keys above:
 
-    * ``mass_balance``: dict in kg -- ``hopper`` (0: no hopper yet), ``trough`` (active
+    * ``mass_balance``: dict in kg -- ``hopper`` (the reservoir; 0 without one), ``trough`` (active
       particles), ``falling`` (discharged over an open end, not landed), ``scale``
       (landed since the last tare), ``removed`` (tared away, discharged with no scale, or
       lost over an open left end) and ``total``; the parts sum to ``total`` (particle
       counts times the particle mass), and ``total`` is the episode's particle count
-      times the mass (only a hopper refill would change it).  A recirculating end re-feeds
+      times the mass plus the hopper refills (dumps), the only change.  A recirculating end re-feeds
       particles at once: they stay in ``trough``.  ``mass_balance_counts``: the same in
       particles (integers, summing exactly).
+    * ``hopper_level``: particles in the hopper reservoir (0 without one).
     * ``scale_reading`` (with a scale): the scale's held sample (kg) at the interval's end.
     * Each step also: ``time``, ``conveying_velocity``, ``throughput``, ``n_discharged``,
       ``amplitude``, ``frequency``, ``amplitude_requested``, ``acceleration``,
@@ -221,7 +270,8 @@ class VibroConveyorEnv(gym.Env):
                  stiffness_scale=None, scene_overrides=None, randomize=None,
                  flat_ratio=None, friction_pp=None, friction_pw=None, restitution_pp=None,
                  restitution_pw=None, n_particles=None, trough_angle_deg=None,
-                 pile_cache_size=4, render_size=(640, 320), scale=None, **config):
+                 pile_cache_size=4, render_size=(640, 320), scale=None, sensors=None,
+                 **config):
         unknown = sorted(set(config) - set(EnvConfig.field_names()))
         if unknown:
             raise ValueError("unknown keyword argument(s) " + ", ".join(map(repr, unknown))
@@ -252,17 +302,27 @@ class VibroConveyorEnv(gym.Env):
         self._nominal = nominal
         self.scales = core.ObsScales.from_scene(self.cfg, self.scene)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.observation_space = spaces.Box(core.OBS_LOW, core.OBS_HIGH, (core.OBS_SIZE,),
+        if self.cfg.obs_mode == "sensors":
+            self.sensor_suite = SensorSuite.from_spec(sensors)
+            self.obs_names = sensor_obs_names(self.cfg.task, self.sensor_suite)
+        else:
+            if sensors is not None:
+                V.invalid("sensors", sensors, "None with obs_mode='privileged' (the sensor "
+                          "suite is observed only with obs_mode='sensors')")
+            self.sensor_suite = None
+            self.obs_names = core.OBS_NAMES[self.cfg.task]
+        self.observation_space = spaces.Box(core.OBS_LOW, core.OBS_HIGH, (len(self.obs_names),),
                                             np.float32)
-        self.obs_names = core.OBS_NAMES[self.cfg.task]
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=1.0 / self.cfg.control_interval)
-        self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale)
+        self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale,
+                                      self.scale_config)
         self.sim: Simulation | None = None
         self.last_action = core.INITIAL_ACTION.copy()
         self.task = None
         self.scale = None            # the episode's DischargeScale (None without one)
         self.ledger = None           # the episode's MassLedger
+        self.observer = None         # the episode's SensorObserver (obs_mode="sensors")
 
     # ------------------------------------------------------------ episode
     def reset(self, *, seed=None, options=None):
@@ -294,11 +354,18 @@ class VibroConveyorEnv(gym.Env):
         self.sim = sim
         self.last_action = core.INITIAL_ACTION.copy()   # applied action (rate limit, change cost)
         self.scale, self.ledger = core.make_plant(self.scale_config, sim, self.np_random)
+        if scene.has_hopper:     # the env's dumps draw insertion angles from its own seed
+            sim.hopper_rng = self.np_random.spawn(1)[0]
         self.pile_index = int(k)
         self._n_steps = max(1, int(round(self.cfg.control_interval / sim.dt)))
         self._mass_out = 0.0
         self._elapsed = 0.0
-        obs = core.observation(self.cfg, self.scales, sim, 0.0, self.task, 0.0, 0.0)
+        if self.sensor_suite is not None:
+            self.observer = SensorObserver(self.sensor_suite, self.cfg, self.scene,
+                                           self.np_random.spawn(1)[0])
+            obs = self._clip(self.observer.reset(sim, self.scale, self.task))
+        else:
+            obs = core.observation(self.cfg, self.scales, sim, 0.0, self.task, 0.0, 0.0)
         info = {"time": sim.time, "pile_index": self.pile_index, "dt": sim.dt,
                 "settled": pile.settled,
                 "steps_per_interval": self._n_steps,
@@ -348,8 +415,11 @@ class VibroConveyorEnv(gym.Env):
         rew, terms = core.reward(cfg, self.scales, v_m, thr, setpoint, cmd)
         if self.task is not None:
             self.task.advance()
-        obs = core.observation(cfg, self.scales, sim, v_m, self.task, thr,
-                               self._mass_out / self._elapsed)
+        if self.observer is not None:
+            obs = self._clip(self.observer.read(sim, self.scale, self.task))
+        else:
+            obs = core.observation(cfg, self.scales, sim, v_m, self.task, thr,
+                                   self._mass_out / self._elapsed)
         n_active = int(after.active.sum())
         info = {"time": after.time, "conveying_velocity": v_m, "throughput": thr,
                 "n_discharged": after.n_discharged - before.n_discharged,
@@ -362,7 +432,47 @@ class VibroConveyorEnv(gym.Env):
                 **terms, **core.plant_info(self.ledger, sim, self.scale)}
         if setpoint is not None:
             info["setpoint"] = setpoint
-        return obs, rew, n_active == 0, False, info
+        return obs, rew, n_active == 0 and sim.hopper_level == 0, False, info
+
+    @staticmethod
+    def _clip(obs) -> np.ndarray:
+        return np.clip(np.nan_to_num(obs), core.OBS_LOW, core.OBS_HIGH).astype(np.float32)
+
+    # ------------------------------------------------------------- hopper
+    def _hopper_sim(self, what: str) -> Simulation:
+        if self.sim is None:
+            raise RuntimeError(f"VibroConveyorEnv.{what}() called before reset()")
+        if not self.sim.scene.has_hopper:
+            raise RuntimeError(f"VibroConveyorEnv.{what}(): this env's scene "
+                               f"'{self.sim.scene.name}' has no hopper (left_end = 'hopper', "
+                               "e.g. scene='feeder')")
+        return self.sim
+
+    def dump_into_hopper(self, n: int, overflow: str = "raise") -> int:
+        """Dump ``n`` particles of new material into the hopper now; returns those taken.
+
+        :meth:`vibrogym.Simulation.dump_into_hopper` (the particles come from the slots
+        outside the plant -- discharged ones -- and the excess over the free capacity
+        raises ``ValueError`` or, with ``overflow="spill"``, is refused); the mass balance
+        records them as a refill (:meth:`vibrogym.plant.MassLedger.refill`), the only
+        change of ``info["mass_balance"]["total"]``."""
+        taken = self._hopper_sim("dump_into_hopper").dump_into_hopper(n, overflow)
+        self.ledger.refill(taken)
+        return taken
+
+    def refill_hopper(self) -> int:
+        """Fill the hopper to capacity from the particle slots outside the plant (as many as
+        there are); returns how many went in (a refill of the mass balance)."""
+        taken = self._hopper_sim("refill_hopper").refill_hopper()
+        self.ledger.refill(taken)
+        return taken
+
+    def plant_info(self) -> dict:
+        """The plant's info keys now (``mass_balance``, ``mass_balance_counts``,
+        ``hopper_level``, ``scale_reading``): e.g. right after a dump or a tare."""
+        if self.sim is None:
+            raise RuntimeError("VibroConveyorEnv.plant_info() called before reset()")
+        return core.plant_info(self.ledger, self.sim, self.scale)
 
     def tare_scale(self) -> float:
         """Empty the discharge scale now (:meth:`vibrogym.plant.DischargeScale.tare`);
@@ -382,7 +492,7 @@ class VibroConveyorEnv(gym.Env):
             return None
         if self.sim is None:
             raise RuntimeError("VibroConveyorEnv.render() called before reset()")
-        return self.renderer.frame(self.sim)
+        return self.renderer.frame(self.sim, self.scale)
 
     def close(self):
         self.sim = None
