@@ -13,7 +13,12 @@ on (SI units):
 * :func:`check_angle_deg` -- a drive angle beta to the floor is a finite number of degrees
   in [-90, 90];
 * :data:`MIN_STEPS_PER_PERIOD` -- a simulation's time step must resolve its drive: at least
-  10 steps per period (f <= 1 / (10 dt)); the envs' frequencies are far below that.
+  10 steps per period (f <= 1 / (10 dt)); the envs' frequencies are far below that (a
+  resonant tray's natural frequency too);
+* :data:`DUTY_RANGE` and :func:`check_duty` -- a resonant drive's duty u is in [0, 1];
+* :func:`oscillator_response` -- the steady response of a driven damped oscillator (the
+  resonant tray without particles, or with a bed riding on it as a rigid added mass):
+  the reference a controller's model and the tests use.
 """
 from __future__ import annotations
 
@@ -23,13 +28,15 @@ from . import validation as V
 
 __all__ = ["DEFAULT_AMPLITUDE_RANGE", "DEFAULT_FREQUENCY_RANGE", "DEFAULT_RAMP_TIME",
            "ANGLE_LIMIT_DEG", "MIN_STEPS_PER_PERIOD", "amplitude_cap", "limit_amplitude",
-           "retune_ramp_time", "check_angle_deg", "check_limits"]
+           "retune_ramp_time", "check_angle_deg", "check_limits", "DUTY_RANGE", "check_duty",
+           "oscillator_response"]
 
 DEFAULT_AMPLITUDE_RANGE = (2e-5, 3e-4)     # m, env action -1 .. +1
 DEFAULT_FREQUENCY_RANGE = (40.0, 120.0)    # Hz, env action -1 .. +1
 DEFAULT_RAMP_TIME = 0.02                   # s, amplitude/frequency/angle retuning ramp
 ANGLE_LIMIT_DEG = 90.0                     # |beta| <= this
 MIN_STEPS_PER_PERIOD = 10                  # time steps per drive period, at least
+DUTY_RANGE = (0.0, 1.0)                    # resonant drive: duty u (-)
 
 
 def check_angle_deg(name: str, value) -> float:
@@ -68,3 +75,19 @@ def retune_ramp_time(control_interval: float, ramp_time: float | None = None) ->
     """The retuning ramp (s) for a control interval: ``ramp_time`` if given, else
     min(:data:`DEFAULT_RAMP_TIME`, control_interval / 2)."""
     return min(DEFAULT_RAMP_TIME, 0.5 * control_interval) if ramp_time is None else ramp_time
+
+
+def check_duty(name: str, value) -> float:
+    """A resonant drive's duty in [0, 1]; ``ValueError`` naming ``name`` otherwise."""
+    return V.number(name, value, "a finite number in [0, 1] (duty)",
+                    lambda v: DUTY_RANGE[0] <= v <= DUTY_RANGE[1])
+
+
+def oscillator_response(mass: float, stiffness: float, damping: float, force: float,
+                        frequency: float) -> tuple[float, float]:
+    """Steady amplitude (m) and lag (rad) of m s'' + c s' + k s = F sin(2 pi f t):
+    A = F / sqrt((k - m w^2)^2 + (c w)^2), lag = atan2(c w, k - m w^2) (s lags the force)."""
+    w = 2.0 * math.pi * frequency
+    re = stiffness - mass * w * w
+    im = damping * w
+    return force / math.hypot(re, im), math.atan2(im, re)

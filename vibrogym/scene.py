@@ -21,6 +21,7 @@ NORMAL_MODELS = ("linear", "hertz")
 FRICTION_MODELS = ("coulomb", "cundall_strack")
 RIGHT_ENDS = ("wall", "open", "periodic", "recirculate")
 LEFT_ENDS = ("wall", "hopper")
+DRIVE_MODELS = ("kinematic", "resonant")
 HOPPER_RIGHT_ENDS = ("open", "wall")   # right ends a hopper inlet works with
 SLOT_PITCH = 2.04   # least chute size / major_radius: one insertion slot (2 * vibrogym.dem.inlet.SLOT_SPACING)
 _NOT_INHERITED = ("name", "description")   # describe one file, never copied by `extends`
@@ -64,6 +65,20 @@ class Scene:
       then measures from the left wall and must be >= gate_x + 2r).  Needs
       right_end "open" or "wall".  The hopper fields are ignored with
       left_end = "wall".
+    Drive: drive_model ("kinematic" | "resonant").  "kinematic": the vessel's motion
+      is prescribed, eq. (1) (``Simulation.set_drive``).  "resonant": the vessel is a
+      tray of mass tray_mass m_t (kg, > 0) on springs along the drive line, natural
+      frequency tray_natural_frequency f_n (Hz, > 0), quality factor
+      tray_quality_factor Q (> 0), driven by F0 u sin(2 pi f t) with the force
+      gain tray_force_gain F0 (N at duty u = 1, >= 0) and the particles' contact
+      forces on it (``vibrogym.dem.tray``; ``Simulation.set_drive_resonant``).
+      Defaults (``research/control_tasks.md``, B3 and T3): f_n = 100 Hz, Q = 20;
+      m_t = 1.5 kg, so that the T3 load of 40 disks (0.30 kg) is the note's 20 %
+      load (f_n falls by about 9 Hz); F0 = 15 N puts the empty tray's stroke at
+      resonance and full duty at Q F0 / k = 0.51 mm, beyond the note's striking limit
+      A_max = 0.3 mm (operators who "turn the amplitude to full" strike), and
+      a = 0.1 mm (the paper's Fig. 5) near duty 0.2.  The tray fields are ignored
+      with drive_model = "kinematic".
     Initial pile: fill_width (m, deposition region at the left end, in
       [2r, trough_length]); settle_time_max (s, > 0, longest settling allowed).
     Time step: dt (s, > 0, or None = automatic: dt_fraction * the shortest
@@ -105,6 +120,11 @@ class Scene:
     hopper_fill: int | None = None
     min_insertion_interval: float = 0.01
     hopper_head: float = 0.0
+    drive_model: str = "kinematic"
+    tray_mass: float = 1.5
+    tray_natural_frequency: float = 100.0
+    tray_quality_factor: float = 20.0
+    tray_force_gain: float = 15.0
     name: str = "custom"
     description: str = ""
 
@@ -177,6 +197,21 @@ class Scene:
         if not self.has_hopper:
             return 0
         return self.reservoir_capacity if self.hopper_fill is None else self.hopper_fill
+
+    @property
+    def is_resonant(self) -> bool:
+        """True when the vessel is a resonant tray (drive_model = 'resonant')."""
+        return self.drive_model == "resonant"
+
+    @property
+    def tray_stiffness(self) -> float:
+        """Tray spring stiffness k = m_t (2 pi f_n)^2 (N/m)."""
+        return self.tray_mass * (2.0 * math.pi * self.tray_natural_frequency) ** 2
+
+    @property
+    def tray_damping(self) -> float:
+        """Tray damper c = 2 pi f_n m_t / Q (N s/m)."""
+        return 2.0 * math.pi * self.tray_natural_frequency * self.tray_mass / self.tray_quality_factor
 
     @property
     def minor_radius(self) -> float:
@@ -323,6 +358,11 @@ _RULES = {
     "hopper_fill": ("optint", _nonneg, 'must be "auto" (None = hopper_capacity) or an integer >= 0'),
     "min_insertion_interval": ("float", _nonneg, _num(">= 0 (s)")),
     "hopper_head": ("float", _nonneg, _num(">= 0 (m)")),
+    "drive_model": _choice(DRIVE_MODELS),
+    "tray_mass": ("float", _pos, _num("> 0 (kg)")),
+    "tray_natural_frequency": ("float", _pos, _num("> 0 (Hz)")),
+    "tray_quality_factor": ("float", _pos, _num("> 0")),
+    "tray_force_gain": ("float", _nonneg, _num(">= 0 (N at duty 1)")),
     "name": ("str", None, "must be a string"),
     "description": ("str", None, "must be a string"),
 }

@@ -15,6 +15,7 @@ from .contact_params import damping_ratio, scene_dt
 from .dem import layout as L
 from .scene import Scene
 
+DRIVE_CODES = {"kinematic": L.DRIVE_KINEMATIC, "resonant": L.DRIVE_RESONANT}
 RIGHT_CODES = {"wall": L.RIGHT_WALL, "open": L.RIGHT_OPEN, "periodic": L.RIGHT_PERIODIC,
                "recirculate": L.RIGHT_RECIRCULATE}
 NORMAL_CODES = {"linear": L.NORMAL_LINEAR, "hertz": L.NORMAL_HERTZ}
@@ -54,6 +55,10 @@ def scene_parameters(scene: Scene, dt: float | None = None) -> tuple[np.ndarray,
     prm[L.K_INLET_GATE_H] = scene.gate_height
     prm[L.K_INLET_INTERVAL] = scene.min_insertion_interval
     prm[L.K_INLET_HEAD] = scene.hopper_head
+    prm[L.K_TRAY_M] = scene.tray_mass
+    prm[L.K_TRAY_K] = scene.tray_stiffness
+    prm[L.K_TRAY_C] = scene.tray_damping
+    prm[L.K_TRAY_F0] = scene.tray_force_gain
     cfg = np.zeros(L.N_CFG, dtype=np.int64)
     cfg[L.C_NORMAL] = NORMAL_CODES[scene.normal_model]
     cfg[L.C_FRICTION] = FRICTION_CODES[scene.friction_model]
@@ -63,6 +68,7 @@ def scene_parameters(scene: Scene, dt: float | None = None) -> tuple[np.ndarray,
     cfg[L.C_MAX_ITER] = scene.contact_max_iter
     cfg[L.C_GUARD_EVERY] = GUARD_EVERY
     cfg[L.C_LEFT_END] = L.LEFT_HOPPER if scene.has_hopper else L.LEFT_WALL
+    cfg[L.C_DRIVE_MODEL] = DRIVE_CODES[scene.drive_model]
     return prm, cfg
 
 
@@ -91,6 +97,7 @@ class World:
         self.diag = np.zeros(L.N_DIAG)
         self.diag[L.D_LAST_INSERT] = -1e300
         self.drive = np.zeros(L.N_DRIVE)
+        self.drive[L.DR_OUT_TIME] = -1.0
         n_heads = max(8 * n, 1024)
         self.istate[L.I_NCELLS_MAX] = n_heads
         self.cells = np.zeros(n_heads + n, dtype=np.int64)

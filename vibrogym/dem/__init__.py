@@ -39,6 +39,6 @@ _previous = numba.config.CACHE_DIR
 if KERNEL_CACHE_DIR is not None:
     numba.config.CACHE_DIR = KERNEL_CACHE_DIR
 try:   # decorate every kernel now, while the cache points at the source-keyed folder
-    from . import contacts, drive, forces, geometry, inlet, layout, neighbors, stepper  # noqa: F401,E402
+    from . import contacts, drive, forces, geometry, inlet, layout, neighbors, stepper, tray  # noqa: F401,E402
 finally:
     numba.config.CACHE_DIR = _previous

@@ -126,7 +126,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
                    dt_spring):
     """Forces and torques of the current state into P_FX, P_FY, P_TQ.
 
-    Returns the power (W) the vessel puts into the particles.  Sets
+    Returns the power (W) the vessel puts into the particles; the sum of the walls'
+    forces on the particles goes to ``diag[D_WALL_FX]``, ``diag[D_WALL_FY]`` (N).  Sets
     ``istate[I_ERR]`` on an overlap beyond the limit.
     """
     n = state.shape[1]
@@ -148,6 +149,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         right_x = length if right == RIGHT_WALL else 0.0
     power = 0.0
     elastic = 0.0
+    wall_fx = 0.0     # the walls' forces on the particles: the tray's reaction (.tray)
+    wall_fy = 0.0
     has_left = not periodic and cfg[C_LEFT_WALL] == 1
     has_right = not periodic and right_x > 0.0
     rotation = cfg[C_ROTATION] == 1
@@ -204,6 +207,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
                 touching += 1.0
             fx += cfx
             fy += cfy
+            wall_fx += cfx
+            wall_fy += cfy
             tq += ctq
             power += pw
             elastic += e_el
@@ -373,6 +378,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
     diag[D_MAX_OVERLAP] = max_ratio
     diag[D_FORCE_EVALS] += 1.0
     diag[D_E_ELASTIC] = elastic
+    diag[D_WALL_FX] = wall_fx
+    diag[D_WALL_FY] = wall_fy
     diag[D_ITER_SUM] += iter_sum
     diag[D_SOLVES] += solves
     diag[D_ITER_MAX] = max(diag[D_ITER_MAX], iter_max)

@@ -31,6 +31,13 @@ def _ramp(t, drive):
     return s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s) / t_ramp, s * s * s * (1.0 - 0.5 * s)
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def ramp(t, drive):
+    """The retuning ramp at time t: progress S in [0, 1] and dS/dt (1/s) (for :mod:`.tray`)."""
+    s_val, ds, _si = _ramp(t, drive)
+    return s_val, ds
+
+
 @nb.njit(cache=True, error_model="numpy")
 def drive_phase(t, drive):
     """Accumulated phase phi(t) (rad) of the drive schedule."""

@@ -210,7 +210,7 @@ def gate_forces(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy, dt_
     """Add the gate's contact forces to P_FX, P_FY, P_TQ (after ``compute_forces``).
 
     Returns the power (W) the gate puts into the particles; adds its elastic energy to
-    ``diag[D_E_ELASTIC]`` and its contacts to ``P_NCONTACT``; flags an overlap beyond
+    ``diag[D_E_ELASTIC]``, its forces on the particles to ``diag[D_WALL_FX]``, ``D_WALL_FY`` and its contacts to ``P_NCONTACT``; flags an overlap beyond
     the limit like ``compute_forces``.
     """
     gx = ves_x + prm[K_INLET_GATE_X]
@@ -251,6 +251,8 @@ def gate_forces(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy, dt_
         state[P_FY, i] += fy
         state[P_TQ, i] += tq
         state[P_NCONTACT, i] += 1.0
+        diag[D_WALL_FX] += fx      # the gate is part of the tray (its reaction, see .tray)
+        diag[D_WALL_FY] += fy
         power += pw
         elastic += e_el
         b = state[P_B, i]

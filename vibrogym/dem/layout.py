@@ -97,7 +97,10 @@ D_UNCONVERGED = 13  # solves that hit the iteration cap
 D_CONTACT_SUM = 14  # particle-particle contacts summed over force evaluations
 D_FORCE_EVALS = 15  # force evaluations (steps) counted in D_CONTACT_SUM
 D_LAST_INSERT = 16  # time (s) of the hopper inlet's last insertion (-1e300 = none yet)
-N_DIAG = 17
+D_WALL_FX, D_WALL_FY = 17, 18   # sum of the tray's contact forces (floor, walls, settling and
+                                # inlet gates) on the particles at the last evaluation (N)
+D_E_TRAY = 19       # resonant drive: the tray's kinetic + spring energy (J); 0 when kinematic
+N_DIAG = 20
 
 # ---- parameters ----
 K_K_PP, K_K_PW = 0, 1               # normal stiffness (N/m)
@@ -118,7 +121,11 @@ K_INLET_GATE_X = 18                 # hopper inlet: x of the gate from the vesse
 K_INLET_GATE_H = 19                 # hopper inlet: gate height h_g, its lower edge above the floor (m)
 K_INLET_INTERVAL = 20               # hopper inlet: least time between two insertions (s)
 K_INLET_HEAD = 21                   # hopper inlet: height of the slots' top above the gate's edge (m)
-N_PRM = 22
+K_TRAY_M = 22                       # resonant drive: tray mass m_t (kg)
+K_TRAY_K = 23                       # resonant drive: spring stiffness k = m_t (2 pi f_n)^2 (N/m)
+K_TRAY_C = 24                       # resonant drive: damper c = 2 pi f_n m_t / Q (N s/m)
+K_TRAY_F0 = 25                      # resonant drive: force amplitude at duty 1 (N)
+N_PRM = 26
 
 C_NORMAL = 0        # 0 linear spring-dashpot, 1 Hertz line contact
 C_FRICTION = 1      # 0 regularised Coulomb (implicit), 1 Cundall-Strack, 2 explicit Coulomb
@@ -128,13 +135,15 @@ C_RIGHT_END = 4     # RIGHT_* code
 C_MAX_ITER = 5      # contact solve iteration cap
 C_GUARD_EVERY = 6   # steps between energy checks
 C_LEFT_END = 7      # LEFT_* code
-N_CFG = 8
+C_DRIVE_MODEL = 8   # DRIVE_* code: prescribed vessel motion or a resonant tray
+N_CFG = 9
 
 NORMAL_LINEAR, NORMAL_HERTZ = 0, 1
 FRICTION_COULOMB, FRICTION_CUNDALL_STRACK = 0, 1
 FRICTION_COULOMB_EXPLICIT = 2   # kernel-only: the explicit regularised Coulomb law (reference)
 RIGHT_WALL, RIGHT_OPEN, RIGHT_PERIODIC, RIGHT_RECIRCULATE = 0, 1, 2, 3
 LEFT_WALL, LEFT_HOPPER = 0, 1   # left end: the wall of C_LEFT_WALL; a hopper inlet (back wall + gate)
+DRIVE_KINEMATIC, DRIVE_RESONANT = 0, 1   # eq. (1) prescribed; a tray on springs (dem/tray.py)
 
 # ---- drive schedule: a smooth ramp from (A0, F0, B0) to (A1, F1, B1) ----
 DR_T0 = 0       # ramp start time (s)
@@ -143,4 +152,21 @@ DR_PHASE0 = 2   # accumulated phase at DR_T0 (rad)
 DR_A0, DR_A1 = 3, 4     # amplitude before / after the ramp (m)
 DR_F0, DR_F1 = 5, 6     # frequency before / after (Hz)
 DR_B0, DR_B1 = 7, 8     # drive angle to the trough floor before / after (rad)
-N_DRIVE = 9
+# resonant drive (cfg[C_DRIVE_MODEL] == DRIVE_RESONANT; dem/tray.py): the tray's state along
+# the drive line, its duty schedule (same ramp), and the per-period demodulation
+DR_U0, DR_U1 = 9, 10    # duty before / after the ramp (-, in [0, 1])
+DR_S, DR_V = 11, 12     # tray displacement (m) and velocity (m/s) along the drive line
+DR_FORCE = 13           # total force on the tray at the last evaluation (N, along the line)
+DR_KICK = 14            # first half-kick of the current step (m/s)
+DR_CYCLE = 15           # floor(phase / 2 pi) at the last step: period boundaries
+DR_ACC_T = 16           # accumulated over the current period: time (s),
+DR_ACC_SS, DR_ACC_CC, DR_ACC_SC = 17, 18, 19   # sum sin^2, cos^2, sin cos of the phase (s),
+DR_ACC_YS, DR_ACC_YC = 20, 21   # sum s sin, s cos (m s), drive work F v (J), peak |s| (m)
+DR_ACC_W, DR_ACC_PEAK = 22, 23
+DR_OUT_AMP = 24         # last whole period: tray amplitude (m, first harmonic),
+DR_OUT_LAG = 25         # lag of the displacement behind the drive force (rad),
+DR_OUT_POWER = 26       # mean drive power F v (W),
+DR_OUT_PEAK = 27        # peak |s| (m),
+DR_OUT_TIME = 28        # and the time the period ended (s; -1 = none yet)
+DR_OUT_COUNT = 29       # whole periods demodulated so far
+N_DRIVE = 30

@@ -22,11 +22,15 @@ One step (dt from ``prm[K_DT]``):
   4. new forces (a hopper inlet's gate after the walls and pairs) at the new
      positions with the half-step velocities;
   5. second half kick; work done by the vessel into the energy ledger;
+     with a resonant tray (:mod:`.tray`) the tray takes the same velocity-Verlet
+     step: its half kick and drift before 3., its new force (drive, spring, damper,
+     the particles' reaction from 4.) and closing kick after 4.; the ledger adds the
+     tray's energy and counts the drive force's work minus the damper's loss;
   6. every ``cfg[C_GUARD_EVERY]`` steps and at the end of the call: energy balance check.
 Caching: numba keys a cached function on its own source file only, and the
 compiled ``advance_world`` embeds ``compute_forces`` and the force laws; a
 change to another kernel file needs a change here too (or a cleared cache).
-(Kernel files: contacts, forces, geometry, neighbors, drive, inlet, layout.)
+(Kernel files: contacts, forces, geometry, neighbors, drive, tray, inlet, layout.)
 
 A failure (non-finite or runaway state, excessive overlap, energy created
 without a source) stops the call with ``istate[I_ERR]`` set; the Python layer
@@ -42,6 +46,7 @@ from .geometry import rotate_unit
 from .inlet import gate_forces, hopper_inlet
 from .layout import *  # noqa: F401,F403  (row and index names)
 from .neighbors import build_pairs
+from .tray import tray_close, tray_init_force, tray_kick_drift, tray_vessel
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -79,8 +84,9 @@ def particle_energy(state, i, gx, gy):
 
 @nb.njit(cache=True, error_model="numpy")
 def mechanical_energy(state, diag, prm):
-    """Total kinetic + gravitational + elastic energy (J) of the active particles."""
-    total = diag[D_E_ELASTIC]
+    """Total kinetic + gravitational + elastic energy (J) of the active particles, plus a
+    resonant tray's kinetic and spring energy (``diag[D_E_TRAY]``, 0 when kinematic)."""
+    total = diag[D_E_ELASTIC] + diag[D_E_TRAY]
     for i in range(state.shape[1]):
         if state[P_ACTIVE, i] != 0.0:
             total += particle_energy(state, i, prm[K_GX], prm[K_GY])
@@ -171,6 +177,7 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
     guard_every = cfg[C_GUARD_EVERY]
     act = state[P_ACTIVE]
     hopper = cfg[C_LEFT_END] == LEFT_HOPPER
+    resonant = cfg[C_DRIVE_MODEL] == DRIVE_RESONANT
     istate[I_OVERFLOW] = 0
     if istate[I_ERR] != 0:
         return 0
@@ -196,10 +203,15 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
                                periodic_length):
                 return 0
             istate[I_FORCE_REBUILD] = 0
-        vx0, vy0, vvx0, vvy0 = vessel_kinematics(diag[D_TIME], drive)
+        if resonant:
+            vx0, vy0, vvx0, vvy0 = tray_vessel(diag[D_TIME], drive)
+        else:
+            vx0, vy0, vvx0, vvy0 = vessel_kinematics(diag[D_TIME], drive)
         compute_forces(state, pairs, pdata, istate, diag, prm, cfg, vx0, vy0, vvx0, vvy0, 0.0)
         if hopper:
             gate_forces(state, istate, diag, prm, cfg, vx0, vy0, vvx0, vvy0, 0.0)
+        if resonant:
+            tray_init_force(diag[D_TIME], drive, prm, diag)
         istate[I_FORCES_VALID] = 1
         if istate[I_ERR] != 0:
             return 0
@@ -216,6 +228,8 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             for i in range(n):
                 state[P_COS, i] = math.cos(state[P_TH, i])
                 state[P_SIN, i] = math.sin(state[P_TH, i])
+        if resonant:
+            tray_kick_drift(drive, prm, dt)
         for i in range(n):
             if act[i] == 0.0:
                 continue
@@ -257,7 +271,9 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
                 return step
         t = diag[D_TIME] + dt
         diag[D_TIME] = t
-        if steady:
+        if resonant:
+            ves_x, ves_y, ves_vx, ves_vy = tray_vessel(t, drive)
+        elif steady:
             ves_x, ves_y, ves_vx, ves_vy = steady_vessel_kinematics(t, drive, amp, omega, cb, sb)
         else:
             ves_x, ves_y, ves_vx, ves_vy = vessel_kinematics(t, drive)
@@ -283,6 +299,14 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
                                                   half * state[P_INV_I, i], state[P_KW, i])
         diag[D_WORK_IN] += power * dt
         diag[D_WORK_ABS] += abs(power) * dt
+        if resonant:
+            p_tray, p_tray_abs = tray_close(t, drive, prm, diag, dt)
+            diag[D_WORK_IN] += p_tray * dt
+            diag[D_WORK_ABS] += p_tray_abs * dt
+            if not (math.isfinite(drive[DR_S]) and math.isfinite(drive[DR_V])):
+                _fail(istate, ERR_NONFINITE, -1)
+                diag[D_ERR_VALUE] = drive[DR_V]
+                return step + 1
         istate[I_STEP] += 1
         if istate[I_ERR] != 0:
             return step + 1
