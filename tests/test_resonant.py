@@ -4,7 +4,8 @@
   equal the closed form below, at and above f_n (within 1 %), and its energy ledger closes;
 * a bed that rides on the tray (throw number < 1, vertical drive) is a rigid added mass:
   the 90-degree phase crossing sits at f_n sqrt(m_t / (m_t + m_bed)), and the effective
-  mass from each frequency's response is m_t + m_bed;
+  mass from each frequency's response is m_t + m_bed; on a horizontal drive a row of
+  disks rolls and loads the tray with a third of its mass;
 * the kinematic drive is unchanged: unset, explicit and with the (ignored) tray fields
   changed give bit-identical trajectories;
 * the new fields and calls are validated.
@@ -112,6 +113,31 @@ def test_a_bed_that_rides_on_the_tray_is_a_rigid_added_mass():
         assert m == pytest.approx(M_T + m_bed, rel=1e-3)   # measured: 2e-5
 
 
+def test_rolling_disks_load_a_horizontal_tray_with_a_third_of_their_mass():
+    """A row of disks on a horizontal drive rolls without slipping (floor acceleration
+    1 - 2.4 m/s^2 < 3 mu_pw g): each needs the force m a / 3 (I = m r^2 / 2), so the tray
+    feels m_bed / 3, measured from the first-harmonic response at two duties."""
+    n, q = 30, 5.0
+    sc = small_scene(n_particles=n, drive_model="resonant", tray_mass=M_T,
+                     tray_natural_frequency=F_N, tray_quality_factor=q, tray_force_gain=F0,
+                     right_end="wall", trough_length=0.4, fill_width=0.4)
+    sim = vg.Simulation(sc, seed=0, settle=False)
+    sim.place(_row_of_disks(n, sc))
+    sim.set_drive_resonant(0.0, F_N, angle_deg=0.0, ramp_time=0.0)
+    sim.settle(gate=False)
+    m_bed = n * sc.particle_mass
+    f = F_N * math.sqrt(M_T / (M_T + m_bed / 3.0))
+    w = 2 * math.pi * f
+    for duty in (0.02, 0.05):
+        sim.set_drive_resonant(duty, f, ramp_time=0.01)
+        sim.advance(0.2)
+        amp, lag = sim.tray_amplitude, sim.tray_phase
+        assert amp * w ** 2 < 3 * sc.friction_pw * sc.gravity
+        kappa = (sc.tray_stiffness - F0 * duty / amp * math.cos(lag)) / w ** 2 - M_T
+        assert kappa / m_bed == pytest.approx(1.0 / 3.0, rel=3e-3)   # measured: 0.3332
+        assert lag == pytest.approx(math.pi / 2, abs=2e-3)          # at the shifted resonance
+
+
 def _trajectory(**kw):
     sc = small_scene(n_particles=12, flat_ratio=0.8, right_end="periodic", left_wall=False,
                      trough_length=0.06, fill_width=0.06, **kw)
@@ -171,3 +197,47 @@ def test_drive_calls_match_the_drive_model():
     with pytest.raises(ValueError, match="tray_natural_frequency"):
         vg.Simulation(small_scene(n_particles=1, drive_model="resonant",
                                   tray_natural_frequency=2e4, dt=1e-5), settle=False)
+
+
+def test_the_reaction_is_every_tray_force_and_a_hopping_bed_passes_the_guard():
+    """On the feeder (hopper gate, back wall, floor) in the hopping regime: the walls' force
+    sum the tray feels equals the particles' net force less gravity (pair forces cancel),
+    gate included; the energy guard (tray energy, drive work, damper) raises nothing and the
+    ledger shows no gain beyond a tenth of its 1 % allowance (contacts dissipate: the excess
+    is negative)."""
+    sc = vg.load_scene("feeder").replace(drive_model="resonant", n_particles=60,
+                                         hopper_fill=20)
+    sim = vg.Simulation(sc, seed=1)
+    sim.set_drive_resonant(0.3, 95.0, angle_deg=30.0)
+    gate_seen = False
+    for _ in range(10):
+        sim.advance(0.01)
+        st, d = sim.world.state, sim.world.diag
+        act = st[L.P_ACTIVE] != 0.0
+        m = st[L.P_M, act]
+        net_x = np.sum(st[L.P_FX, act]) - np.sum(m) * sim.world.prm[L.K_GX]
+        net_y = np.sum(st[L.P_FY, act]) - np.sum(m) * sim.world.prm[L.K_GY]
+        scale = np.sum(m) * sc.gravity
+        assert d[L.D_WALL_FX] == pytest.approx(net_x, abs=1e-9 * scale)
+        assert d[L.D_WALL_FY] == pytest.approx(net_y, abs=1e-9 * scale)
+        gate_seen |= bool(np.any(st[L.P_XI_GATE] != 0.0))
+    assert gate_seen
+    assert sim.tray_amplitude * (2 * math.pi * 95.0) ** 2 * 0.5 > sc.gravity   # Gamma > 1
+    d = sim.world.diag
+    excess = sim.energy() - d[L.D_E_START] - d[L.D_WORK_IN] + d[L.D_E_REMOVED]
+    assert excess < 1e-3 * d[L.D_WORK_ABS]
+
+
+def test_resonance_study_smoke(tmp_path):
+    """benchmarks/resonance.py on a tiny budget: it runs, prints its tables and the figure."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    png = tmp_path / "res.png"
+    out = subprocess.run([sys.executable, str(root / "benchmarks" / "resonance.py"), "--quick",
+                          "--transient", "0.01", "--periods", "1", "--png", str(png)],
+                         capture_output=True, text=True, timeout=600, cwd=root)
+    assert out.returncode == 0, out.stderr
+    assert "90-deg crossing" in out.stdout and "duty scan, ellipses" in out.stdout
+    assert png.stat().st_size > 10_000
