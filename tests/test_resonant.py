@@ -8,7 +8,9 @@
   disks rolls and loads the tray with a third of its mass;
 * the kinematic drive is unchanged: unset, explicit and with the (ignored) tray fields
   changed give bit-identical trajectories;
-* the new fields and calls are validated.
+* the walls' force sum the tray feels is the bed's net force less gravity (hopper gate
+  included), a hopping bed passes the energy guard, and batched worlds match single runs;
+* the new fields and calls are validated; the study script runs on a tiny budget.
 """
 import math
 
@@ -226,6 +228,32 @@ def test_the_reaction_is_every_tray_force_and_a_hopping_bed_passes_the_guard():
     d = sim.world.diag
     excess = sim.energy() - d[L.D_E_START] - d[L.D_WORK_IN] + d[L.D_E_REMOVED]
     assert excess < 1e-3 * d[L.D_WORK_ABS]
+
+
+def test_batched_resonant_worlds_match_single_runs():
+    """advance_batch runs the tray too: a resonant and a kinematic world stepped together give
+    the trajectories of stepping each alone, bit for bit."""
+    from vibrogym.batch import BatchSimulation
+
+    def pair():
+        res = vg.Simulation(small_scene(n_particles=12, drive_model="resonant", right_end="periodic",
+                                        left_wall=False, trough_length=0.06, fill_width=0.06),
+                            seed=4, settle=False)
+        res.set_drive_resonant(0.4, 95.0, 30.0)
+        kin = vg.Simulation(small_scene(n_particles=12, right_end="periodic", left_wall=False,
+                                        trough_length=0.06, fill_width=0.06), seed=4, settle=False)
+        kin.set_drive(1e-4, 95.0, 30.0)
+        return res, kin
+
+    alone = pair()
+    for sim in alone:
+        sim.step(3000)
+    together = pair()
+    BatchSimulation(together).step(3000)
+    for a, b in zip(alone, together):
+        assert np.array_equal(a.world.state, b.world.state)
+        assert np.array_equal(a.world.drive, b.world.drive)
+    assert together[0].tray_state["displacement"] != 0.0
 
 
 def test_resonance_study_smoke(tmp_path):

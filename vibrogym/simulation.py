@@ -477,7 +477,8 @@ class Simulation(HopperControls):
         continuous.  Only for ``drive_model = "resonant"`` (else ``ValueError``).  The
         response comes back as :attr:`tray_amplitude`, :attr:`tray_phase`,
         :attr:`drive_power`, :attr:`tray_peak` (each over the last whole period) and
-        :attr:`tray_state`.
+        :attr:`tray_state`.  The tray starts at rest at s = 0 when the simulation is built;
+        :meth:`place` and :meth:`settle` keep its state (it rings with the bed).
         """
         self._require_resonant("set_drive_resonant()")
         u = check_duty("duty", duty)
