@@ -94,6 +94,27 @@ def points(settings=SETTINGS, seeds=SEEDS, quick=False):
     return pts, where
 
 
+def refine_points(result, seeds, min_score=0.3, settings=SETTINGS):
+    """Points that raise every setting to ``seeds`` seeds in the cells where some candidate's
+    error is within reach of the limit: (|e| - 2 se) / limit > ``min_score``."""
+    cells = set()
+    for name, r in result.items():
+        for c in r["cells"] if name != REFERENCE else ():
+            limit = ABS_LIMIT if c["small"] else REL_LIMIT * abs(c["v_ref"])
+            if (abs(c["err"]) - 2 * c["err_se"]) / limit > min_score:
+                cells.add((c["p"], c["beta"], c["a"], c["f"]))
+    pts, where = [], {}
+    for st in settings:
+        for p, beta, a, f in sorted(cells):
+            for pt in make_grid(SCENE, st.overrides, amplitudes=[a], frequencies=[f],
+                                angles=[beta], flat_ratios=[p], seeds=list(range(seeds)),
+                                settle=SETTLE, duration=DURATION):
+                pts.append(pt)
+                where[pt.key()] = (st.name, p, beta, a, f)
+    random.Random(2027).shuffle(pts)
+    return pts, where, sorted(cells)
+
+
 def throw_number(a, f, beta_deg):
     return a * (2 * math.pi * f) ** 2 * math.sin(math.radians(beta_deg)) / G
 
@@ -241,6 +262,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=SEEDS, help="pile seeds per cell and setting")
     ap.add_argument("--workers", type=int, default=None, help="Dask workers (default: cores)")
     ap.add_argument("--report-only", action="store_true", help="no new runs")
+    ap.add_argument("--refine-seeds", type=int, default=0, help="then raise every setting to "
+                    "this many seeds in the cells near the limit (0: no refinement)")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args(argv)
     out = Path(args.out or (tempfile.mkdtemp() if args.quick else ROOT / "docs"))
@@ -254,6 +277,16 @@ def main(argv=None) -> int:
         print("box frontier:", summary.to_dict(), file=sys.stderr)
     rows = read_results(csv_path) if csv_path.exists() else []
     total = len({w[1:] for w in where.values()})
+    if args.refine_seeds and not args.report_only:
+        more, more_where, cells = refine_points(analyse(collect(rows, where)), args.refine_seeds)
+        print(f"refining {len(cells)} cells to {args.refine_seeds} seeds", file=sys.stderr)
+        summary = run_sweep(more, csv_path, workers=0 if args.quick else args.workers,
+                            progress=not args.no_progress)
+        print("box frontier (refinement):", summary.to_dict(), file=sys.stderr)
+        rows = read_results(csv_path)
+    if args.refine_seeds:
+        _more, more_where, _cells = refine_points(analyse(collect(rows, where)), args.refine_seeds)
+        where = {**more_where, **where}
     report(analyse(collect(rows, where)), total, out, docs=not (args.quick or args.out))
     return 0
 
