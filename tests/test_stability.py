@@ -6,9 +6,10 @@ shipped scene at every shipped fidelity preset, with the drive at the corners of
 environment's action range: 1x and MARGIN x the preset's dt run cleanly (finite, speeds
 < 2 m/s, overlaps < 5 % of the minor semi-axis at 1x), and 30x raises SimulationUnstable
 naming the dt used and the safe dt.  MARGIN: 4 for `paper` (dt = 0.05 contact durations;
-measured stable to 12x); 2 for `fast` (dt = 0.2 contact durations, already 4x closer to the
-limit; measured: the single block with p = 0.64 and e_pw = 0.3 breaks at 2.5x, the paper pile
-with p = 0.2 at 3x -- heavy dashpot damping lowers the explicit limit below 2/omega).
+measured stable to 12x); 1.25 for `fast` (dt = 0.4 contact durations, 8x paper, chosen by the
+operating-box study; 1.5x breaks the single block with p = 0.64 and e_pw = 0.3 -- heavy
+dashpot damping lowers the explicit limit below 2/omega -- and the periodic disk bed breaks
+from dt_fraction 0.6, so the preset sits 1.25-1.5x inside the limit).
 """
 import math
 
@@ -40,7 +41,7 @@ def scene_at(name, preset, **changes):
     return load_fidelity(preset).apply(sc.replace(**changes) if changes else sc)
 
 
-MARGIN = {"paper": 4.0, "fast": 2.0}
+MARGIN = {"paper": 4.0, "fast": 1.25}
 CASES = [(name, preset) for name in vg.available_scenes() for preset in available_fidelities()]
 
 
