@@ -8,8 +8,6 @@ map, observation, reward, setpoint schedules and the per-episode scene
 """
 from __future__ import annotations
 
-import math
-
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -18,6 +16,7 @@ from .. import validation as V
 from ..contact_params import scene_dt
 from ..measurement import snapshot
 from ..simulation import Simulation
+from . import drive
 from . import task as core
 from .config import PHYSICAL_PARAMS, EnvConfig
 from ..plant.sensors import SensorSuite
@@ -304,7 +303,8 @@ class VibroConveyorEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         if self.cfg.obs_mode == "sensors":
             self.sensor_suite = SensorSuite.from_spec(sensors)
-            self.obs_names = sensor_obs_names(self.cfg.task, self.sensor_suite)
+            self.obs_names = sensor_obs_names(self.cfg.task, self.sensor_suite,
+                                              self.scene.is_resonant)
         else:
             if sensors is not None:
                 V.invalid("sensors", sensors, "None with obs_mode='privileged' (the sensor "
@@ -323,6 +323,7 @@ class VibroConveyorEnv(gym.Env):
         self.scale = None            # the episode's DischargeScale (None without one)
         self.ledger = None           # the episode's MassLedger
         self.observer = None         # the episode's SensorObserver (obs_mode="sensors")
+        self.limiter = None          # the episode's StrokeLimiter (resonant drive)
 
     # ------------------------------------------------------------ episode
     def reset(self, *, seed=None, options=None):
@@ -350,7 +351,12 @@ class VibroConveyorEnv(gym.Env):
                               relax=self.cfg.task == "throughput")
         sim = Simulation(scene, seed=int(k), settle=False)
         pile.place_into(sim)
-        sim.set_drive(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg, ramp_time=0.0)
+        if scene.is_resonant:    # the tray at rest, undriven; a new stroke limiter
+            sim.set_drive_resonant(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg,
+                                   ramp_time=0.0)
+            self.limiter = drive.StrokeLimiter(scene, self.cfg.control_interval)
+        else:
+            sim.set_drive(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg, ramp_time=0.0)
         self.sim = sim
         self.last_action = core.INITIAL_ACTION.copy()   # applied action (rate limit, change cost)
         self.scale, self.ledger = core.make_plant(self.scale_config, sim, self.np_random)
@@ -394,11 +400,10 @@ class VibroConveyorEnv(gym.Env):
         if self.sim is None:
             raise RuntimeError("VibroConveyorEnv.step() called before reset()")
         cfg, sim = self.cfg, self.sim
-        cmd = core.map_action(action, cfg, self.last_action)
+        cmd = core.map_action(action, cfg, self.last_action, sim.scene.is_resonant)
         setpoint = None if self.task is None else self.task.value
         before = snapshot(sim)
-        sim.set_drive(cmd.amplitude, cmd.frequency, cfg.angle_deg,
-                      ramp_time=cfg.effective_ramp_time)
+        cmd = drive.apply_drive(sim, cmd, cfg, self.limiter)
         return cmd, setpoint, before
 
     def finish_step(self, pending):
@@ -406,6 +411,7 @@ class VibroConveyorEnv(gym.Env):
         cmd, setpoint, before = pending
         self.last_action = cmd.action
         cfg, sim = self.cfg, self.sim
+        cmd = drive.measured_command(sim, cmd)      # resonant: the tray's measured amplitude
         after = snapshot(sim)
         core.advance_plant(self.scale, sim, before.time)
         v_m, thr = core.interval_rates(before, after, sim.scene.particle_mass)
@@ -423,10 +429,7 @@ class VibroConveyorEnv(gym.Env):
         n_active = int(after.active.sum())
         info = {"time": after.time, "conveying_velocity": v_m, "throughput": thr,
                 "n_discharged": after.n_discharged - before.n_discharged,
-                "amplitude": cmd.amplitude, "frequency": cmd.frequency,
-                "amplitude_requested": cmd.amplitude_requested,
-                "acceleration": cmd.amplitude * (2.0 * math.pi * cmd.frequency) ** 2,
-                "action_clipped": cmd.action_clipped, "drive_limited": cmd.drive_limited,
+                **drive.drive_info(sim, cmd), "action_clipped": cmd.action_clipped,
                 "rate_limited": cmd.rate_limited, "action_change": cmd.action_change,
                 "effort": core.effort(cmd.amplitude, cmd.frequency, cfg), "n_active": n_active,
                 **terms, **core.plant_info(self.ledger, sim, self.scale)}

@@ -7,7 +7,9 @@ its arrays) and a task state, so that the single env
 code and the physics exists once:
 
 * :func:`map_action` -- action in [-1, 1]^2 -> amplitude (m) and frequency
-  (Hz), with clipping and the drive limits (max acceleration, max stroke).
+  (Hz), with clipping and the drive limits (max acceleration, max stroke); for a
+  resonant tray duty (-) and frequency, whose limits act on the measured response
+  (:mod:`vibrogym.env.drive`).
 * :class:`SetpointTask` -- the setpoint schedule of one episode.
 * :func:`interval_rates` -- V_m (:mod:`vibrogym.measurement`) and discharged mass per
   second over one control interval.
@@ -62,14 +64,24 @@ class DriveCommand:
     action: np.ndarray = field(default_factory=lambda: np.full(2, -1.0))  # applied, in [-1, 1]
     rate_limited: bool = False   # the change from the previous action was cut to the rate limit
     action_change: float = 0.0   # sum((du / 2)^2) / 2 in [0, 1]: the size of the change
+    # resonant drive (drive_model = "resonant"; NaN for the kinematic drive): the duty
+    # applied after the stroke limiter and asked for by the action (-, in [0, 1]); the
+    # amplitude fields then hold the tray's measured amplitude (vibrogym.env.drive)
+    duty: float = math.nan
+    duty_requested: float = math.nan
 
 
 # the applied action before the first step of an episode: the lowest drive of the box
 INITIAL_ACTION = np.array([-1.0, -1.0])
 
 
-def map_action(action, cfg: EnvConfig, previous=None) -> DriveCommand:
+def map_action(action, cfg: EnvConfig, previous=None, resonant: bool = False) -> DriveCommand:
     """Map an action in [-1, 1]^2 linearly to (amplitude, frequency); see ``VibroConveyorEnv``.
+
+    ``resonant`` (a scene with drive_model = "resonant"): the first entry maps to the duty
+    u = (u0 + 1) / 2 in [0, 1] (``duty_requested`` = ``duty``; the amplitude fields are
+    NaN until the tray's response is measured) and the drive limits are left to the
+    stroke limiter of :mod:`vibrogym.env.drive`.
 
     Entries outside [-1, 1] are clipped (``action_clipped``); a non-finite, boolean or
     complex entry or a wrong shape raises ``ValueError``.  With ``action_rate_limit`` r,
@@ -95,6 +107,11 @@ def map_action(action, cfg: EnvConfig, previous=None) -> DriveCommand:
         u = prev + step
     change = float(0.5 * np.sum((0.5 * (u - prev)) ** 2))
     (a_lo, a_hi), (f_lo, f_hi) = cfg.amplitude_range, cfg.frequency_range
+    if resonant:
+        f = f_lo + 0.5 * (u[1] + 1.0) * (f_hi - f_lo)
+        duty = 0.5 * (u[0] + 1.0)
+        return DriveCommand(math.nan, float(f), math.nan, clipped, False, u.copy(),
+                            rate_limited, change, float(duty), float(duty))
     a = a_lo + 0.5 * (u[0] + 1.0) * (a_hi - a_lo)
     f = f_lo + 0.5 * (u[1] + 1.0) * (f_hi - f_lo)
     a_req = a
@@ -207,6 +224,8 @@ def observation(cfg: EnvConfig, scales: ObsScales, sim: Simulation, v_m: float,
     """The float32 observation (see the table in ``VibroConveyorEnv``)."""
     st = sim.stats()
     a, f, _b = sim.drive
+    if math.isnan(a):         # a resonant tray before its first whole period: at rest
+        a = 0.0
     vs = scales.velocity
     if task is not None:
         second, third = task.value / vs, (task.value - v_m) / vs

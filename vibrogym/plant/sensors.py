@@ -7,8 +7,10 @@ This module owns two things (SI units: m, m/s, kg, s):
   looking down at one point of the trough), :func:`height_profile` (a camera: the bed
   height in equal bins along the trough), :func:`surface_velocity` (an optical-flow or
   laser-Doppler sensor: the mean velocity along the trough, relative to the tray, of the
-  particles in the bed's top layer) and :func:`tray_amplitude` (an accelerometer on the
-  tray, read as the drive amplitude);
+  particles in the bed's top layer), :func:`tray_amplitude` (an accelerometer on the
+  tray: the drive amplitude, or a resonant tray's measured amplitude) and, for a resonant
+  tray, :func:`tray_phase` (its lag behind the drive force) and :func:`drive_power`
+  (the drive's mean power);
 * the **instrument** between the true value and the observation: :class:`SensorConfig`
   (noise, delay, quantisation, dropout) and :class:`Sensor`, which turns one true sample
   per control interval into what the plant sees: the value ``delay`` seconds ago (whole
@@ -19,7 +21,8 @@ This module owns two things (SI units: m, m/s, kg, s):
   whole reading;
 * the **suite** of a plant's sensors, :class:`SensorSuite`: one :class:`SensorConfig` per
   instrument (scale history, laser, camera profile, surface velocity, accelerometer
-  amplitude and frequency, hopper level) and the layout parameters (history length, laser
+  amplitude and frequency, hopper level; with a resonant tray also its phase and the drive
+  power, :data:`RESONANT_SENSOR_NAMES`) and the layout parameters (history length, laser
   position, profile bins), with defaults after ``research/control_tasks.md`` (B4).
 """
 from __future__ import annotations
@@ -33,8 +36,9 @@ import numpy as np
 
 from .. import validation as V
 
-__all__ = ["SensorConfig", "Sensor", "SensorSuite", "SENSOR_NAMES", "laser_height",
-           "height_profile", "surface_velocity", "tray_amplitude", "particle_tops"]
+__all__ = ["SensorConfig", "Sensor", "SensorSuite", "SENSOR_NAMES", "RESONANT_SENSOR_NAMES",
+           "laser_height", "height_profile", "surface_velocity", "tray_amplitude",
+           "tray_phase", "drive_power", "power_scale", "particle_tops"]
 
 
 @dataclass(frozen=True)
@@ -120,6 +124,8 @@ class Sensor:
 # the instruments of a SensorSuite, in observation order (each a SensorConfig field)
 SENSOR_NAMES = ("scale", "laser", "profile", "surface_velocity", "amplitude", "frequency",
                 "hopper_level")
+# the instruments a resonant tray adds (drive_model = "resonant"), after those above
+RESONANT_SENSOR_NAMES = ("tray_phase", "drive_power")
 
 
 @dataclass(frozen=True)
@@ -138,7 +144,12 @@ class SensorSuite:
     * ``surface_velocity`` (m/s): the top layer's mean velocity along the trough relative
       to the tray (5 mm/s noise, 0.05 s delay);
     * ``amplitude`` (m) and ``frequency`` (Hz): the tray accelerometer (1 um, 0.1 Hz noise);
-    * ``hopper_level`` (particles): the reservoir's level sensor (1 particle noise).
+    * ``hopper_level`` (particles): the reservoir's level sensor (1 particle noise);
+    * resonant tray only (``drive_model = "resonant"``; unused otherwise): ``tray_phase``
+      (rad): the tray's lag behind the drive force from the accelerometer and the coil
+      current (0.01 rad noise, assumed: a phase meter of about 0.5 degree);
+      ``drive_power`` (W): the drive's mean electrical-to-mechanical power (0.01 W noise,
+      assumed: about 0.4 % of the default tray's full power, :func:`power_scale`).
 
     ``scale_history``: samples of the scale in the observation (the last k, newest last);
     ``laser_x`` (m from the tray's left end; None = 2/3 of the trough length);
@@ -153,12 +164,14 @@ class SensorSuite:
     amplitude: SensorConfig = SensorConfig(noise_std=1e-6)
     frequency: SensorConfig = SensorConfig(noise_std=0.1)
     hopper_level: SensorConfig = SensorConfig(noise_std=1.0)
+    tray_phase: SensorConfig = SensorConfig(noise_std=0.01)
+    drive_power: SensorConfig = SensorConfig(noise_std=0.01)
     scale_history: int = 10
     laser_x: float | None = None
     profile_bins: int = 8
 
     def __post_init__(self):
-        for name in SENSOR_NAMES:
+        for name in SENSOR_NAMES + RESONANT_SENSOR_NAMES:
             if not isinstance(getattr(self, name), SensorConfig):
                 V.invalid(f"sensors[{name!r}]", getattr(self, name),
                           "a vibrogym.plant.sensors.SensorConfig or a dict of its fields")
@@ -181,7 +194,8 @@ class SensorSuite:
         if not isinstance(spec, dict):
             V.invalid("sensors", spec, "None, a vibrogym.plant.sensors.SensorSuite or a dict "
                       "of its fields")
-        allowed = SENSOR_NAMES + ("scale_history", "laser_x", "profile_bins")
+        allowed = (SENSOR_NAMES + RESONANT_SENSOR_NAMES
+                   + ("scale_history", "laser_x", "profile_bins"))
         unknown = sorted(set(spec) - set(allowed))
         if unknown:
             V.invalid("sensors", spec, "a dict with keys among " + ", ".join(allowed)
@@ -189,7 +203,7 @@ class SensorSuite:
         base = cls()
         changes = {}
         for key, value in spec.items():
-            if key in SENSOR_NAMES and isinstance(value, dict):
+            if key in SENSOR_NAMES + RESONANT_SENSOR_NAMES and isinstance(value, dict):
                 try:
                     value = dataclasses.replace(getattr(base, key), **value)
                 except TypeError as exc:
@@ -251,7 +265,36 @@ def surface_velocity(sim, depth: float | None = None) -> float:
     return float(np.mean(sim.velocities[sim.active][top, 0]) - vvx)
 
 
+def _measured(value: float) -> float:
+    # a resonant tray's outputs are NaN before its first whole period: the tray starts at
+    # rest, so the instrument reads 0 until then
+    return 0.0 if math.isnan(value) else float(value)
+
+
 def tray_amplitude(sim) -> float:
     """The tray's vibration amplitude (m) as an accelerometer on it reports it: the drive's
-    current amplitude (kinematic drive: the vessel follows its command exactly)."""
+    current amplitude (kinematic drive: the vessel follows its command exactly); with a
+    resonant tray its measured amplitude over the last whole period
+    (``Simulation.tray_amplitude``), 0 before the first."""
+    if sim.scene.is_resonant:
+        return _measured(sim.tray_amplitude)
     return float(sim.drive[0])
+
+
+def tray_phase(sim) -> float:
+    """Resonant tray: its lag (rad) behind the drive force over the last whole period
+    (``Simulation.tray_phase``: 0 well below resonance, pi/2 at it), 0 before the first."""
+    return _measured(sim.tray_phase)
+
+
+def drive_power(sim) -> float:
+    """Resonant tray: the drive force's mean power (W) over the last whole period
+    (``Simulation.drive_power``), 0 before the first."""
+    return _measured(sim.drive_power)
+
+
+def power_scale(scene) -> float:
+    """Observation scale of the drive power (W): F0^2 / (2 c), the empty tray's mean power
+    at resonance and full duty (2.39 W with the default tray fields); 1 W when F0 = 0."""
+    p = scene.tray_force_gain ** 2 / (2.0 * scene.tray_damping)
+    return p if p > 0 else 1.0
