@@ -117,8 +117,9 @@ def test_throughput_task_keeps_a_hopper_scene_open_ended():
 
 
 # ------------------------------------------------------------------ sensors
-def doc_table_names(task: str) -> list:
-    """Names of the sensors table in the env docstring, ranges expanded."""
+def doc_table_names(task: str, resonant: bool = False) -> list:
+    """Names of the sensors table in the env docstring, ranges expanded (``resonant``: with
+    the rows a resonant tray adds)."""
     doc = VibroConveyorEnv.__doc__
     table = doc[doc.index('**obs_mode = "sensors"**'):doc.index("## Rewards")]
     names = []
@@ -129,11 +130,15 @@ def doc_table_names(task: str) -> list:
         name = cells[1]
         if name == "setpoint" and task != "setpoint":
             continue
+        if "resonant drive only" in cells[2] and not resonant:
+            continue
         m = re.fullmatch(r"(\w+?)_(\d+) \.\. \w+?_(\d+)", name)
         if m:
             names += [f"{m.group(1)}_{k}" for k in range(int(m.group(2)), int(m.group(3)) + 1)]
         elif name == "valid_scale .. valid_hopper_level":
             names += [f"valid_{s}" for s in SENSOR_NAMES]
+        elif ", " in name:
+            names += name.split(", ")
         else:
             names.append(name)
     return names

@@ -65,6 +65,19 @@ class VibroConveyorEnv(gym.Env):
     peak-to-peak stroke 2a) scale the amplitude down; ``info["drive_limited"]``
     and ``info["amplitude_requested"]`` report it.
 
+    **Resonant tray** (a scene with ``drive_model = "resonant"``, e.g. ``scene="resonant"``):
+    the first entry sets the duty instead, ``u = (u0 + 1)/2`` in [0, 1], the second the
+    frequency as above; each step calls ``Simulation.set_drive_resonant(u, f, angle_deg,
+    ramp_time)`` and the tray answers with its own amplitude (``info["amplitude"]``, the
+    last whole period, 0 before the first).  The drive limits act on that measured
+    response (a stroke limiter, ``vibrogym.env.drive.StrokeLimiter``): with cap =
+    ``drive_rules.amplitude_cap(f, max_acceleration, max_stroke)`` the duty is bounded by
+    cap / G(f), G the tray's steady amplitude per unit duty (the empty tray's response
+    times a load factor learnt from the measured amplitude each interval), which in
+    steady state is the duty scaled down by cap / A; the measured amplitude then
+    approaches the cap from below within a few intervals.  ``info["duty"]`` (applied),
+    ``info["duty_requested"]`` and ``info["drive_limited"]`` report it.
+
     ## Observation Space
 
     ``Box(-10, 10, (n,), float32)``; entries are scaled to about [-1, 1]
@@ -113,8 +126,19 @@ class VibroConveyorEnv(gym.Env):
     | k+n_b+2      | amplitude                            | accelerometer: tray amplitude (m)                                    | range -> [-1, 1]   |
     | k+n_b+3      | frequency                            | accelerometer: tray frequency (Hz)                                   | range -> [-1, 1]   |
     | k+n_b+4      | hopper_level                         | reservoir level (particles; 0 without a hopper)                      | / C                |
-    | k+n_b+5      | setpoint                             | setpoint task only: setpoint for the next interval (m/s)             | / v_s              |
+    | (+1)         | tray_phase                           | resonant drive only: tray's lag behind the drive force (rad)         | / pi               |
+    | (+2)         | drive_power                          | resonant drive only: drive's mean power, last period (W)             | / P_s              |
+    | next         | setpoint                             | setpoint task only: setpoint for the next interval (m/s)             | / v_s              |
     | next 7       | valid_scale .. valid_hopper_level    | 1 = fresh reading, 0 = dropped (held): scale, laser, profile, surface_velocity, amplitude, frequency, hopper_level | 1 / 0 |
+    | next 2       | valid_tray_phase, valid_drive_power  | resonant drive only: the same for tray_phase and drive_power         | 1 / 0              |
+
+    With a resonant tray (n = 35 / 34) ``amplitude`` is the tray's measured amplitude
+    (``Simulation.tray_amplitude``), and ``tray_phase`` and ``drive_power`` are
+    instruments of the same fault model (``SensorSuite.tray_phase``, ``.drive_power``);
+    the three read 0 before the tray's first whole period.  P_s = F0^2 / (2 c), the empty
+    tray's power at resonance and full duty (2.39 W for the default tray;
+    ``vibrogym.plant.sensors.power_scale``).  ``obs_mode="privileged"`` is unchanged
+    (n = 11; its ``amplitude`` is the measured one, 0 before the first period).
 
     The sensor noise comes from a Generator spawned from ``np_random`` at each reset: the
     same seed gives the same observations, single env and vector env alike.
@@ -138,7 +162,8 @@ class VibroConveyorEnv(gym.Env):
     ``action_rate_limit`` r (None = off): each action entry moves at most r (in action
     units) per step from the previously applied action (the episode starts from
     (-1, -1), the lowest drive); ``info["rate_limited"]`` says when it cut, and
-    ``info["action_change"]`` is C.  The drive limits apply after it.
+    ``info["action_change"]`` is C.  The drive limits apply after it (for a resonant tray:
+    the stroke limiter on the measured amplitude, see Action Space).
 
     ## Starting State
 
@@ -245,6 +270,9 @@ class VibroConveyorEnv(gym.Env):
     * Each step also: ``time``, ``conveying_velocity``, ``throughput``, ``n_discharged``,
       ``amplitude``, ``frequency``, ``amplitude_requested``, ``acceleration``,
       ``action_clipped``, ``drive_limited``, ``effort``, ``n_active`` and the reward terms.
+      A resonant tray has ``duty``, ``duty_requested``, ``tray_phase`` (rad) and
+      ``drive_power`` (W) instead of ``amplitude_requested``; its ``amplitude`` (and so
+      ``acceleration`` and the effort E) is the measured one.
 
     ## Vectorized environment
 
