@@ -68,7 +68,7 @@ def test_kinematic_env_equals_the_pre_resonant_step_loop():
         ref.step(env.steps_per_interval)
         v_m, _q = core.interval_rates(before, snapshot(ref), ref.scene.particle_mass)
         r_ref = -abs(v_m - 0.04) / 0.05 - 0.1 * (a * f / (3e-4 * 120.0)) ** 2
-        assert r == pytest.approx(r_ref, rel=1e-12, abs=1e-15)      # the formula, not its float order
+        assert r == pytest.approx(r_ref, rel=1e-12, abs=1e-15)  # formula, not float order
         assert info["amplitude"] == a and "duty" not in info
         assert np.array_equal(obs, core.observation(cfg, env.scales, ref, v_m, env.task, 0, 0))
 

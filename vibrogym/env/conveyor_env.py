@@ -3,7 +3,8 @@
 This module owns the single-env shell (:class:`VibroConveyorEnv`): arguments,
 ``reset`` and ``step``.  What the env computes -- options (:mod:`.config`), action
 map, observation, reward, setpoint schedules and the per-episode scene
-(:mod:`.task`), the settled-pile cache (:mod:`.piles`) and frames (:mod:`.render`)
+(:mod:`.task`), the drive and a resonant tray's stroke limiter (:mod:`.drive`), the
+settled-pile cache (:mod:`.piles`) and frames (:mod:`.render`)
 -- is shared with the native vector env; the physics is :class:`vibrogym.Simulation`.
 """
 from __future__ import annotations
