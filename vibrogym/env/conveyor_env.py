@@ -3,12 +3,11 @@
 This module owns the single-env shell (:class:`VibroConveyorEnv`): arguments,
 ``reset`` and ``step``.  What the env computes -- options (:mod:`.config`), action
 map, observation, reward, setpoint schedules and the per-episode scene
-(:mod:`.task`), the settled-pile cache (:mod:`.piles`) and frames (:mod:`.render`)
+(:mod:`.task`), the drive and a resonant tray's stroke limiter (:mod:`.drive`), the
+settled-pile cache (:mod:`.piles`) and frames (:mod:`.render`)
 -- is shared with the native vector env; the physics is :class:`vibrogym.Simulation`.
 """
 from __future__ import annotations
-
-import math
 
 import gymnasium as gym
 import numpy as np
@@ -18,6 +17,7 @@ from .. import validation as V
 from ..contact_params import scene_dt
 from ..measurement import snapshot
 from ..simulation import Simulation
+from . import drive
 from . import task as core
 from .config import PHYSICAL_PARAMS, EnvConfig
 from ..plant.sensors import SensorSuite
@@ -65,6 +65,19 @@ class VibroConveyorEnv(gym.Env):
     (m/s^2, on the peak acceleration a (2 pi f)^2) and ``max_stroke`` (m, on the
     peak-to-peak stroke 2a) scale the amplitude down; ``info["drive_limited"]``
     and ``info["amplitude_requested"]`` report it.
+
+    **Resonant tray** (a scene with ``drive_model = "resonant"``, e.g. ``scene="resonant"``):
+    the first entry sets the duty instead, ``u = (u0 + 1)/2`` in [0, 1], the second the
+    frequency as above; each step calls ``Simulation.set_drive_resonant(u, f, angle_deg,
+    ramp_time)`` and the tray answers with its own amplitude (``info["amplitude"]``, the
+    last whole period, 0 before the first).  The drive limits act on that measured
+    response (a stroke limiter, ``vibrogym.env.drive.StrokeLimiter``): with cap =
+    ``drive_rules.amplitude_cap(f, max_acceleration, max_stroke)`` the duty is bounded by
+    cap / G(f), G the tray's steady amplitude per unit duty (the empty tray's response
+    times a load factor learnt from the measured amplitude each interval), which in
+    steady state is the duty scaled down by cap / A; the measured amplitude then
+    approaches the cap from below within a few intervals.  ``info["duty"]`` (applied),
+    ``info["duty_requested"]`` and ``info["drive_limited"]`` report it.
 
     ## Observation Space
 
@@ -114,8 +127,19 @@ class VibroConveyorEnv(gym.Env):
     | k+n_b+2      | amplitude                            | accelerometer: tray amplitude (m)                                    | range -> [-1, 1]   |
     | k+n_b+3      | frequency                            | accelerometer: tray frequency (Hz)                                   | range -> [-1, 1]   |
     | k+n_b+4      | hopper_level                         | reservoir level (particles; 0 without a hopper)                      | / C                |
-    | k+n_b+5      | setpoint                             | setpoint task only: setpoint for the next interval (m/s)             | / v_s              |
+    | (+1)         | tray_phase                           | resonant drive only: tray's lag behind the drive force (rad)         | / pi               |
+    | (+2)         | drive_power                          | resonant drive only: drive's mean power, last period (W)             | / P_s              |
+    | next         | setpoint                             | setpoint task only: setpoint for the next interval (m/s)             | / v_s              |
     | next 7       | valid_scale .. valid_hopper_level    | 1 = fresh reading, 0 = dropped (held): scale, laser, profile, surface_velocity, amplitude, frequency, hopper_level | 1 / 0 |
+    | next 2       | valid_tray_phase, valid_drive_power  | resonant drive only: the same for tray_phase and drive_power         | 1 / 0              |
+
+    With a resonant tray (n = 35 / 34) ``amplitude`` is the tray's measured amplitude
+    (``Simulation.tray_amplitude``), and ``tray_phase`` and ``drive_power`` are
+    instruments of the same fault model (``SensorSuite.tray_phase``, ``.drive_power``);
+    the three read 0 before the tray's first whole period.  P_s = F0^2 / (2 c), the empty
+    tray's power at resonance and full duty (2.39 W for the default tray;
+    ``vibrogym.plant.sensors.power_scale``).  ``obs_mode="privileged"`` is unchanged
+    (n = 11; its ``amplitude`` is the measured one, 0 before the first period).
 
     The sensor noise comes from a Generator spawned from ``np_random`` at each reset: the
     same seed gives the same observations, single env and vector env alike.
@@ -139,7 +163,8 @@ class VibroConveyorEnv(gym.Env):
     ``action_rate_limit`` r (None = off): each action entry moves at most r (in action
     units) per step from the previously applied action (the episode starts from
     (-1, -1), the lowest drive); ``info["rate_limited"]`` says when it cut, and
-    ``info["action_change"]`` is C.  The drive limits apply after it.
+    ``info["action_change"]`` is C.  The drive limits apply after it (for a resonant tray:
+    the stroke limiter on the measured amplitude, see Action Space).
 
     ## Starting State
 
@@ -246,6 +271,9 @@ class VibroConveyorEnv(gym.Env):
     * Each step also: ``time``, ``conveying_velocity``, ``throughput``, ``n_discharged``,
       ``amplitude``, ``frequency``, ``amplitude_requested``, ``acceleration``,
       ``action_clipped``, ``drive_limited``, ``effort``, ``n_active`` and the reward terms.
+      A resonant tray has ``duty``, ``duty_requested``, ``tray_phase`` (rad) and
+      ``drive_power`` (W) instead of ``amplitude_requested``; its ``amplitude`` (and so
+      ``acceleration`` and the effort E) is the measured one.
 
     ## Vectorized environment
 
@@ -304,7 +332,8 @@ class VibroConveyorEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         if self.cfg.obs_mode == "sensors":
             self.sensor_suite = SensorSuite.from_spec(sensors)
-            self.obs_names = sensor_obs_names(self.cfg.task, self.sensor_suite)
+            self.obs_names = sensor_obs_names(self.cfg.task, self.sensor_suite,
+                                              self.scene.is_resonant)
         else:
             if sensors is not None:
                 V.invalid("sensors", sensors, "None with obs_mode='privileged' (the sensor "
@@ -323,6 +352,7 @@ class VibroConveyorEnv(gym.Env):
         self.scale = None            # the episode's DischargeScale (None without one)
         self.ledger = None           # the episode's MassLedger
         self.observer = None         # the episode's SensorObserver (obs_mode="sensors")
+        self.limiter = None          # the episode's StrokeLimiter (resonant drive)
 
     # ------------------------------------------------------------ episode
     def reset(self, *, seed=None, options=None):
@@ -350,7 +380,12 @@ class VibroConveyorEnv(gym.Env):
                               relax=self.cfg.task == "throughput")
         sim = Simulation(scene, seed=int(k), settle=False)
         pile.place_into(sim)
-        sim.set_drive(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg, ramp_time=0.0)
+        if scene.is_resonant:    # the tray at rest, undriven; a new stroke limiter
+            sim.set_drive_resonant(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg,
+                                   ramp_time=0.0)
+            self.limiter = drive.StrokeLimiter(scene, self.cfg.control_interval)
+        else:
+            sim.set_drive(0.0, self.cfg.frequency_range[0], self.cfg.angle_deg, ramp_time=0.0)
         self.sim = sim
         self.last_action = core.INITIAL_ACTION.copy()   # applied action (rate limit, change cost)
         self.scale, self.ledger = core.make_plant(self.scale_config, sim, self.np_random)
@@ -394,11 +429,10 @@ class VibroConveyorEnv(gym.Env):
         if self.sim is None:
             raise RuntimeError("VibroConveyorEnv.step() called before reset()")
         cfg, sim = self.cfg, self.sim
-        cmd = core.map_action(action, cfg, self.last_action)
+        cmd = core.map_action(action, cfg, self.last_action, sim.scene.is_resonant)
         setpoint = None if self.task is None else self.task.value
         before = snapshot(sim)
-        sim.set_drive(cmd.amplitude, cmd.frequency, cfg.angle_deg,
-                      ramp_time=cfg.effective_ramp_time)
+        cmd = drive.apply_drive(sim, cmd, cfg, self.limiter)
         return cmd, setpoint, before
 
     def finish_step(self, pending):
@@ -406,6 +440,7 @@ class VibroConveyorEnv(gym.Env):
         cmd, setpoint, before = pending
         self.last_action = cmd.action
         cfg, sim = self.cfg, self.sim
+        cmd = drive.measured_command(sim, cmd)      # resonant: the tray's measured amplitude
         after = snapshot(sim)
         core.advance_plant(self.scale, sim, before.time)
         v_m, thr = core.interval_rates(before, after, sim.scene.particle_mass)
@@ -423,10 +458,7 @@ class VibroConveyorEnv(gym.Env):
         n_active = int(after.active.sum())
         info = {"time": after.time, "conveying_velocity": v_m, "throughput": thr,
                 "n_discharged": after.n_discharged - before.n_discharged,
-                "amplitude": cmd.amplitude, "frequency": cmd.frequency,
-                "amplitude_requested": cmd.amplitude_requested,
-                "acceleration": cmd.amplitude * (2.0 * math.pi * cmd.frequency) ** 2,
-                "action_clipped": cmd.action_clipped, "drive_limited": cmd.drive_limited,
+                **drive.drive_info(sim, cmd), "action_clipped": cmd.action_clipped,
                 "rate_limited": cmd.rate_limited, "action_change": cmd.action_change,
                 "effort": core.effort(cmd.amplitude, cmd.frequency, cfg), "n_active": n_active,
                 **terms, **core.plant_info(self.ledger, sim, self.scale)}
