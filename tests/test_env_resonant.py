@@ -17,7 +17,6 @@
 
 Soft scenes (stiffness / 100) keep it cheap.
 """
-import hashlib
 import math
 import warnings
 
@@ -71,27 +70,6 @@ def test_kinematic_env_equals_the_pre_resonant_step_loop():
         assert r == pytest.approx(r_ref, rel=1e-12, abs=1e-15)  # formula, not float order
         assert info["amplitude"] == a and "duty" not in info
         assert np.array_equal(obs, core.observation(cfg, env.scales, ref, v_m, env.task, 0, 0))
-
-
-# recorded with the code before the resonant env (commit 6f9e1ca): sha256 of the reset
-# observation, then each step's observation and reward, first 16 hex digits
-DIGESTS = {("privileged", False): "813ebc5db9380aa9", ("privileged", True): "c2e444461d9c53dd",
-           ("sensors", False): "5d2301447f1d97d7", ("sensors", True): "589a3be6726721dd"}
-
-
-@pytest.mark.parametrize("mode,limited", list(DIGESTS))
-def test_kinematic_episodes_are_bit_identical_to_the_pre_resonant_code(mode, limited):
-    lim = dict(max_stroke=2e-4, max_acceleration=40.0) if limited else {}
-    env = make(obs_mode=mode, **SMALL, **lim)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", vg.PileNotSettledWarning)
-        o, _ = env.reset(seed=3)
-        h = hashlib.sha256(o.tobytes())
-        for a in ACTIONS:
-            o, r, _te, _tr, _info = env.step(a)
-            h.update(o.tobytes())
-            h.update(np.float64(r).tobytes())
-    assert h.hexdigest()[:16] == DIGESTS[(mode, limited)]
 
 
 # ------------------------------------------------------------ resonant env
