@@ -18,7 +18,7 @@ import pytest
 
 import vibrogym as vg
 from vibrogym.contact_params import auto_dt
-from vibrogym.env.task import EnvConfig
+from vibrogym.env.config import EnvConfig
 from vibrogym.fidelity import available_fidelities, load_fidelity
 
 
@@ -29,9 +29,14 @@ def drive_corners():
 
 
 def run_corners(scene, factor, duration=0.05):
+    """The env's action-box corners: amplitude x frequency, or on a resonant tray duty
+    (0 and 1, the env's action -1 and +1) x frequency."""
     sim = vg.Simulation(scene.replace(dt=factor * auto_dt(scene)), seed=0)
     for a, f in drive_corners():
-        sim.set_drive(a, f, 30.0)
+        if scene.drive_model == "resonant":
+            sim.set_drive_resonant(0.0 if a == drive_corners()[0][0] else 1.0, f, 30.0)
+        else:
+            sim.set_drive(a, f, 30.0)
         sim.advance(duration)
     return sim
 
