@@ -198,15 +198,15 @@ class VibroConveyorEnv(gym.Env):
       or a ``vibrogym.Scene``; the throughput task runs it with
       ``right_end = "recirculate"``.  ``scene_overrides``: dict of any Scene
       fields.  ``fidelity`` ("fast"): the numerical preset of ``envs/fidelity/``
-      (``vibrogym.fidelity``): "fast" (the default, the cheapest setting of the
-      speed-accuracy study whose V_m point estimates are within 5 % of the
-      reference; see docs/speed_accuracy.md) or "paper" (the scene's own stiffness, dt and
-      friction regularisation: the reference), a path to a preset TOML file, or a
+      (``vibrogym.fidelity``): "fast" (the default: paper stiffness and friction
+      regularisation, dt 8x paper, the cheapest setting with no flagged cell over the
+      env's operating box; see docs/speed_accuracy.md) or "paper" (the scene's own
+      stiffness, dt and friction regularisation: the reference), a path to a preset TOML file, or a
       ``vibrogym.fidelity.Fidelity``.  Fields given in ``scene_overrides`` win over
       the preset.
       ``stiffness_scale`` (None = the preset's): divides stiffness_pp and
       stiffness_pw instead of the preset's factor (the automatic dt grows by its
-      square root up to the friction cap).
+      square root).
     * Physical parameters (None = the scene's value), also per episode via
       ``reset(options=...)``: ``flat_ratio``, ``friction_pp``, ``friction_pw``,
       ``restitution_pp``, ``restitution_pw``, ``n_particles``,
