@@ -25,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 
 import numba as nb
 import numpy as np
@@ -34,6 +35,7 @@ from ..dem import layout as L
 from ..dem.neighbors import build_pairs
 from ..dem.stepper import compute_forces
 from ..scene import load_scene
+from ..errors import PileNotSettledWarning
 from ..simulation import Simulation
 
 DEPTH = 4                 # layers of particles in the bed
@@ -63,7 +65,9 @@ def prepared_simulation(flat_ratio: float, n: int, seed: int = 0) -> Simulation:
                                     stiffness_pw=scene.stiffness_pw / 100), seed=seed)
     sim = Simulation(scene, seed=seed, settle=False)
     sim.place(soft.unwrapped_x[:, None] * [1, 0] + soft.positions * [0, 1], soft.angles)
-    sim.settle(max_time=SETTLE_TIME)
+    with warnings.catch_warnings():    # a deliberately short settle: the bed is driven next
+        warnings.simplefilter("ignore", PileNotSettledWarning)
+        sim.settle(max_time=SETTLE_TIME)
     sim.set_drive(*DRIVE)
     sim.advance(WARMUP_TIME)
     return sim
