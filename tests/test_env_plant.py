@@ -12,6 +12,7 @@
 
 Tiny soft scenes (16 particles, stiffness / 100) keep it cheap.
 """
+import importlib.util
 import math
 import re
 import warnings
@@ -208,6 +209,8 @@ def test_vector_env_equals_single_env_in_sensors_mode_with_dumps():
             dump(env.unwrapped)
         assert np.array_equal(obs_v[:9, i], np.array(single))
         assert env.unwrapped.ledger.n_refilled > 0
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return                          # the SB3 part needs the rl extra (README test line: dev)
     from vibrogym.env.sb3_adapter import SB3VecEnv
     sb3 = SB3VecEnv(gym.make_vec("VibroConveyor-v0", num_envs=n, autoreset_mode="same_step",
                                  max_episode_steps=3, obs_mode="sensors", **FEEDER))
