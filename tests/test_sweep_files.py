@@ -187,7 +187,7 @@ def test_old_rows_without_the_hash_are_recomputed_and_kept(tmp_path, fake):
         w = csv.DictWriter(fh, fieldnames=old_cols, extrasaction="ignore")
         w.writeheader()
         for p in pts:
-            w.writerow({k: S._cell(v) for k, v in fake_point(p).items()})
+            w.writerow({k: S.cell_text(v) for k, v in fake_point(p).items()})
     old = out.read_bytes()
     assert len(S.pending(pts, out)) == 2
     with pytest.warns(UserWarning, match="older vibrogym"):

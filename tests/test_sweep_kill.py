@@ -60,7 +60,7 @@ def test_sigkill_at_random_moments_then_resume_equals_an_uninterrupted_run(tmp_p
         proc = start(out)
         if k > 0:     # the first kill may hit the start-up; later ones a sweep under way
             wait_for_new_row(out, proc, rows_in(out))
-        time.sleep(rng.uniform(0.05, 0.6))
+        time.sleep(rng.uniform(0.0, 0.25))       # about one point (~0.2 s): the grid outlasts 7 kills
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=60)
         data = out.read_bytes() if out.exists() else b""

@@ -173,7 +173,7 @@ def test_sweep_rows_carry_effective_samples_and_old_files_are_flagged(tmp_path):
     with open(out, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=old_cols, extrasaction="ignore")
         w.writeheader()
-        w.writerow({k: S._cell(v) for k, v in row.items()})
+        w.writerow({k: S.cell_text(v) for k, v in row.items()})
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         assert S.run_sweep(pts, out, workers=0, progress=False).run == 1

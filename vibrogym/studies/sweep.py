@@ -31,16 +31,13 @@ from __future__ import annotations
 import contextlib
 import csv
 import hashlib
-import io
 import itertools
 import json
 import math
 import os
-import shutil
 import socket
 import sys
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,6 +46,9 @@ import numpy as np
 from ..errors import SimulationUnstable
 from ..scene import Scene
 from ..validation import integer, invalid, number
+from .sweep_files import (COLUMNS, KEY_COLUMNS, canon, cell_text,  # noqa: F401
+                          last_per_key, prepare_for_append, read_file, read_results,
+                          row_key)
 from .engine import dask_client, default_workers, limit_numba_threads, map_unordered
 from .filelock import SweepFileLock, SweepFileLocked
 
@@ -56,25 +56,6 @@ __all__ = ["SweepPoint", "SweepSummary", "SweepFileLock", "SweepFileLocked", "CO
            "KEY_COLUMNS", "parse_values", "parse_seeds", "make_grid", "pending", "run_point",
            "run_sweep", "read_results", "row_key", "scene_hash"]
 
-# what a row is keyed by (content, not labels); flat_ratio is also inside the scene hash
-KEY_COLUMNS = ("scene_hash", "amplitude", "frequency", "angle_deg", "flat_ratio", "seed",
-               "settle", "duration_requested", "windows")
-COLUMNS = ("scene", "overrides", "scene_hash", "amplitude", "frequency", "period", "angle_deg",
-           "flat_ratio", "seed", "settle", "duration_requested", "windows", "duration",
-           "status", "settled", "conveying_velocity", "conveying_velocity_stderr",
-           "effective_samples", "n_measured",
-           "n_discharged", "pile_n_active", "pile_centroid_x", "pile_centroid_y",
-           "pile_spread_x", "pile_height", "pile_kinetic_energy", "pile_max_speed",
-           "pile_in_flight_fraction", "throw_number", "n_particles", "dt", "steps",
-           "build_time_s", "wall_time_s", "worker", "error")
-# the columns every sweep CSV has had (files written before the scene hash included):
-# a file without them is not a sweep CSV and is never touched
-SWEEP_FILE_COLUMNS = ("scene", "overrides", "amplitude", "frequency", "angle_deg", "flat_ratio",
-                      "seed", "settle", "duration")
-_INT_COLUMNS = ("seed", "windows", "n_measured", "n_discharged", "pile_n_active", "n_particles",
-                "steps")
-_BOOL_COLUMNS = ("settled",)
-_STR_COLUMNS = ("scene", "overrides", "scene_hash", "status", "worker", "error")
 _SCENE_LABELS = ("name", "description")       # labels, not content: not in the scene hash
 
 
@@ -145,10 +126,6 @@ def parse_seeds(text) -> list[int]:
     return list(dict.fromkeys(seeds))
 
 
-def _canon(value) -> str:
-    return repr(float(value))
-
-
 def scene_hash(scene: Scene) -> str:
     """The content hash of a resolved scene: 16 hex digits of the SHA-256 of its fields
     (``Scene.to_dict()`` as canonical JSON, floats by ``repr``), labels (name,
@@ -187,9 +164,9 @@ class SweepPoint:
     def key(self) -> tuple:
         """Identity in the CSV: what produced the row (:data:`KEY_COLUMNS`): the resolved
         scene's hash, the drive, the seed, settle, requested duration and windows."""
-        return (self.scene_hash, _canon(self.amplitude), _canon(self.frequency),
-                _canon(self.angle_deg), _canon(self.flat_ratio), str(int(self.seed)),
-                _canon(self.settle), _canon(self.duration), str(int(self.n_windows)))
+        return (self.scene_hash, canon(self.amplitude), canon(self.frequency),
+                canon(self.angle_deg), canon(self.flat_ratio), str(int(self.seed)),
+                canon(self.settle), canon(self.duration), str(int(self.n_windows)))
 
     def coordinates(self) -> dict:
         return {"scene": self.scene_name, "overrides": self.overrides,
@@ -198,20 +175,6 @@ class SweepPoint:
                 "angle_deg": self.angle_deg, "flat_ratio": self.flat_ratio, "seed": self.seed,
                 "settle": self.settle, "duration_requested": self.duration,
                 "windows": self.n_windows}
-
-
-def row_key(row: dict) -> tuple:
-    """The key of a CSV row (as read back, typed or not): equal to :meth:`SweepPoint.key`
-    of its point.  A row without a scene hash (a file from before the hash) gets a key
-    starting with ``"legacy"`` that no point has, so it is never reused."""
-    h = row.get("scene_hash")
-    if not h:
-        return ("legacy", row["scene"], row["overrides"], _canon(row["amplitude"]),
-                _canon(row["frequency"]), _canon(row["angle_deg"]), _canon(row["flat_ratio"]),
-                str(int(row["seed"])), _canon(row["settle"]), _canon(row["duration"]))
-    return (str(h), _canon(row["amplitude"]), _canon(row["frequency"]), _canon(row["angle_deg"]),
-            _canon(row["flat_ratio"]), str(int(row["seed"])), _canon(row["settle"]),
-            _canon(row["duration_requested"]), str(int(float(row["windows"]))))
 
 
 def _check(name, values, allowed, ok):
@@ -316,172 +279,6 @@ def run_point(point: SweepPoint) -> dict:
     return row
 
 
-# ------------------------------------------------------------------ CSV
-def _cell(value) -> str:
-    if isinstance(value, (bool, np.bool_)):
-        return str(bool(value))
-    if isinstance(value, (int, np.integer)):
-        return str(int(value))
-    if isinstance(value, (float, np.floating)):
-        return repr(float(value))
-    return "" if value is None else str(value)
-
-
-def _typed(row: dict) -> dict:
-    """Cells as int / float / bool, empty cells as None; ValueError on a bad number."""
-    out = {}
-    for k, v in row.items():
-        if k in _STR_COLUMNS or v is None:
-            out[k] = v
-        elif v == "":
-            out[k] = None
-        elif k in _BOOL_COLUMNS:
-            if v not in ("True", "False"):
-                raise ValueError(f"{k} = {v!r} is not True or False")
-            out[k] = v == "True"
-        elif k in _INT_COLUMNS:
-            out[k] = int(float(v))
-        else:
-            out[k] = float(v)
-    return out
-
-
-def _not_sweep(path: Path, why: str) -> ValueError:
-    return ValueError(f"{path} is not a vibrogym sweep CSV ({why}); it was left untouched: "
-                      "write to a new file")
-
-
-def _check_header(path: Path, first: bytes) -> list[str]:
-    """The header of ``path`` from its first line, or ValueError if it is not a sweep CSV."""
-    try:
-        header = next(csv.reader([first.decode("utf-8").rstrip("\r\n")]))
-    except (UnicodeDecodeError, csv.Error, StopIteration):
-        raise _not_sweep(path, "its first line is not a CSV header") from None
-    missing = [c for c in SWEEP_FILE_COLUMNS if c not in header]
-    if missing:
-        raise _not_sweep(path, f"columns {missing} missing from its header")
-    return header
-
-
-def _read_file(path: Path) -> tuple[list[str] | None, list[dict], bool]:
-    """(header, rows, partial): the header (None for a missing or empty file), the typed
-    rows with their line number in ``"_line"``, and whether the last line is partial
-    (no newline: a run killed while writing it; that line is not among the rows).
-    Unparsable rows are skipped with a warning naming the line; ValueError if the file
-    is not a sweep CSV.  Reading never changes the file."""
-    if not path.exists():
-        return None, [], False
-    if path.is_dir():
-        raise ValueError(f"{path} is a directory, not a sweep CSV file")
-    data = path.read_bytes()
-    if not data:
-        return None, [], False
-    nl = data.find(b"\n")
-    if nl < 0:              # the header goes out in one write: never ours, never touched
-        raise _not_sweep(path, "it has no complete first line")
-    header = _check_header(path, data[:nl + 1])
-    partial = not data.endswith(b"\n")
-    body = data[nl + 1:data.rfind(b"\n") + 1].decode("utf-8", errors="replace")
-    rows = []
-    reader = csv.reader(io.StringIO(body, newline=""))
-    while True:
-        try:
-            cells = next(reader)
-        except StopIteration:
-            break
-        except csv.Error as exc:
-            line = reader.line_num + 1
-            warnings.warn(f"{path}:{line}: unparsable row skipped ({exc})", stacklevel=3)
-            continue
-        line = 1 + reader.line_num
-        if not cells:
-            continue
-        if len(cells) != len(header):
-            warnings.warn(f"{path}:{line}: unparsable row skipped ({len(cells)} cells, the "
-                          f"header has {len(header)})", stacklevel=3)
-            continue
-        try:
-            row = _typed(dict(zip(header, cells)))
-            row_key(row)
-        except (ValueError, TypeError, KeyError) as exc:
-            warnings.warn(f"{path}:{line}: unparsable row skipped ({exc})", stacklevel=3)
-            continue
-        row["_line"] = line
-        rows.append(row)
-    return header, rows, partial
-
-
-def _last_per_key(path: Path, rows: list[dict]) -> dict:
-    """{key: row}, the last row of a key winning; a key repeated after an ``ok`` row is a
-    duplicate (warned, naming both lines), after any other status a retry (silent)."""
-    last: dict = {}
-    for r in rows:
-        k = row_key(r)
-        prev = last.get(k)
-        if prev is not None and prev["status"] == "ok":
-            warnings.warn(f"{path}:{r['_line']}: duplicate row: the point of line "
-                          f"{prev['_line']} again; the later row is used", stacklevel=3)
-        last[k] = r
-    return last
-
-
-def read_results(path) -> list[dict]:
-    """The rows of a sweep CSV, one per key (the last row of a key wins: a retried point's
-    new row replaces the failed one), in file order; numbers as int / float, ``settled``
-    as bool, empty cells as None.  Unparsable or duplicate rows give a warning naming the
-    line; a partial last line is ignored."""
-    path = Path(path)
-    _header, rows, _partial = _read_file(path)
-    keep = {id(r) for r in _last_per_key(path, rows).values()}
-    return [{k: v for k, v in r.items() if k != "_line"} for r in rows if id(r) in keep]
-
-
-def _prepare_for_append(path: Path) -> tuple[list[str] | None, list[dict]]:
-    """Under the lock: validate ``path`` (refusing a non-sweep file untouched), drop only a
-    partial last line, and bring a file of an older layout to :data:`COLUMNS` (a copy
-    of the original is kept as ``<csv>.bak``).  Returns (header to append with, or None
-    for a new file; the rows)."""
-    header, rows, partial = _read_file(path)
-    if partial:
-        data = path.read_bytes()
-        cut = data.rfind(b"\n") + 1
-        with open(path, "rb+") as fh:
-            fh.truncate(cut)
-        warnings.warn(f"{path}: dropped a partial last line (a run killed while writing "
-                      f"it): {data[cut:cut + 60]!r}; its point is not in the file", stacklevel=3)
-    if header is None or set(COLUMNS) <= set(header):
-        return header, rows
-    extra = [c for c in header if c not in COLUMNS]
-    new_header = list(COLUMNS) + extra
-    backup = Path(str(path) + ".bak")
-    shutil.copy2(path, backup)
-    tmp = Path(str(path) + ".tmp")
-    with open(path, newline="") as src, open(tmp, "w", newline="") as dst:
-        reader = csv.reader(src)
-        next(reader)
-        writer = csv.writer(dst)
-        writer.writerow(new_header)
-        for cells in reader:
-            if len(cells) == len(header):
-                d = dict(zip(header, cells))
-                writer.writerow([d.get(c, "") for c in new_header])
-        dst.flush()
-        os.fsync(dst.fileno())
-    os.replace(tmp, path)
-    missing = set(COLUMNS) - set(header)
-    notes = []
-    if "scene_hash" in missing:
-        notes.append("its rows have no scene hash and are not reused")
-    if "effective_samples" in missing:
-        notes.append("rows without effective_samples carry the older sub-window "
-                     "conveying_velocity_stderr (no autocorrelation correction); delete them "
-                     "to remeasure")
-    warnings.warn(f"{path}: written by an older vibrogym (no {sorted(missing)}"
-                  f" columns); rewritten with the current columns, the original kept as "
-                  f"{backup}; " + "; ".join(notes), stacklevel=3)
-    return new_header, rows
-
-
 @dataclass
 class SweepSummary:
     """What :func:`run_sweep` did."""
@@ -499,7 +296,7 @@ class SweepSummary:
 
 
 def _todo(points: list[SweepPoint], path: Path, rows: list[dict], retry_failed: bool):
-    last = _last_per_key(path, rows)
+    last = last_per_key(path, rows)
     seen = {k for k, r in last.items() if not retry_failed or r.get("status") == "ok"}
     todo = []
     for p in points:
@@ -513,7 +310,7 @@ def pending(points: list[SweepPoint], path, retry_failed: bool = False) -> list[
     """The points not yet in the CSV at ``path`` (with ``retry_failed``: not yet ``ok``),
     in grid order, duplicates dropped.  Reads only."""
     path = Path(path)
-    _header, rows, _partial = _read_file(path)
+    _header, rows, _partial = read_file(path)
     return _todo(points, path, rows, retry_failed)
 
 
@@ -541,7 +338,7 @@ def run_sweep(points: list[SweepPoint], path, workers: int | None = None,
     path.parent.mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
         stack.enter_context(SweepFileLock(path))
-        header, rows = _prepare_for_append(path)
+        header, rows = prepare_for_append(path)
         todo = _todo(points, path, rows, retry_failed)
         skipped = len(points) - len(todo)
         if not todo:
@@ -564,7 +361,7 @@ def run_sweep(points: list[SweepPoint], path, workers: int | None = None,
         counts = {"unstable": 0, "empty": 0}
         rows_in = map_unordered(client, run_point, todo) if use_dask else map(run_point, todo)
         for row in rows_in:
-            writer.writerow({k: _cell(v) for k, v in row.items()})
+            writer.writerow({k: cell_text(v) for k, v in row.items()})
             fh.flush()
             os.fsync(fh.fileno())
             if row["status"] != "ok":
