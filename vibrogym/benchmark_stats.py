@@ -1,0 +1,56 @@
+"""Statistics of benchmark scores: the interquartile mean and a percentile bootstrap CI.
+
+This module owns the aggregate that learners report over runs x episodes (the
+control-task protocol: "IQM +- 95 % CI", as rliable does):
+
+* :func:`iqm` -- the interquartile mean, ``scipy.stats.trim_mean(x, 0.25)``: the mean
+  of the values left after dropping ``floor(n / 4)`` of the lowest and as many of the
+  highest (n = 8: the middle 4; n = 5: the middle 3).
+* :func:`bootstrap_ci` -- the percentile bootstrap: ``n_boot`` resamples of x with
+  replacement (same size), ``stat`` of each, and the 2.5 % / 97.5 % percentiles of those
+  (``level`` = 0.95), drawn from ``numpy.random.default_rng(seed)``.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from scipy.stats import trim_mean
+
+from .validation import integer, invalid, number
+
+__all__ = ["iqm", "bootstrap_ci"]
+
+
+def _scores(x) -> np.ndarray:
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)):
+        invalid("x", x, "a non-empty 1-D array of finite numbers")
+    return a
+
+
+def iqm(x) -> float:
+    """Interquartile mean of the 1-D scores ``x``: the mean after dropping the lowest and
+    the highest ``floor(len(x) / 4)`` values (``scipy.stats.trim_mean(x, 0.25)``)."""
+    return float(trim_mean(_scores(x), 0.25))
+
+
+def bootstrap_ci(x, stat: Callable = iqm, n_boot: int = 2000, seed: int = 0,
+                 level: float = 0.95) -> tuple[float, float]:
+    """Percentile bootstrap ``level`` confidence interval ``(low, high)`` of ``stat(x)``.
+
+    ``n_boot`` resamples of ``x`` (with replacement, the size of ``x``) are drawn with
+    ``numpy.random.default_rng(seed)``; the interval is the ``(1 - level) / 2`` and
+    ``(1 + level) / 2`` percentiles (numpy's linear rule) of ``stat`` over them.
+    """
+    a = _scores(x)
+    n_boot = integer("n_boot", n_boot, "an integer >= 1", lambda v: v >= 1)
+    seed = integer("seed", seed, "a non-negative integer", lambda v: v >= 0)
+    level = number("level", level, "a number in (0, 1)", lambda v: 0.0 < v < 1.0)
+    if not callable(stat):
+        invalid("stat", stat, "a callable 1-D array -> number")
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, a.size, size=(n_boot, a.size))
+    values = np.array([float(stat(a[row])) for row in idx])
+    lo, hi = np.percentile(values, [50.0 * (1.0 - level), 50.0 * (1.0 + level)])
+    return float(lo), float(hi)
