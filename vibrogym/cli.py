@@ -1,4 +1,4 @@
-"""Command-line interface: ``vibrogym run ...`` (also ``python -m vibrogym``).
+"""Command-line interface: ``vibrogym run | bench | sweep | evaluate ...`` (also ``python -m vibrogym``).
 
 This module owns argument parsing, the ``--set key=value`` scene overrides,
 the human-readable and ``--json`` reports and the exit codes:
@@ -209,6 +209,30 @@ def build_parser() -> argparse.ArgumentParser:
                        help="no progress bar")
     sweep.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     sweep.set_defaults(func=_cmd_sweep)
+
+    ev = sub.add_parser(
+        "evaluate", help="evaluate a policy on a task: return, physical metrics, score",
+        description="Run --episodes episodes of ENV_ID under a policy on the fixed evaluation "
+                    "seeds 10000 + 1000*SEED + k (vibrogym.benchmark.evaluate) and report the "
+                    "mean return, the task's physical metrics and, where the task has "
+                    "registered reference returns, the score 100 (J - J_random) / "
+                    "(J_ref - J_random). See docs/evaluate.md.")
+    ev.add_argument("env_id", metavar="ENV_ID", help="a registered env id, e.g. VibroConveyor-v0")
+    ev.add_argument("--policy", required=True,
+                    help="random | constant:U0,U1 (a fixed action) | a directory holding an "
+                         "SB3 PPO model.zip (and vecnormalize.pkl, train.json if present)")
+    ev.add_argument("--episodes", type=int, default=10, help="episodes (default: 10)")
+    ev.add_argument("--seed", type=int, default=0,
+                    help="evaluation seed S: episodes use seeds 10000 + 1000*S + k (default: 0)")
+    ev.add_argument("--difficulty", default=None, help="easy | medium | hard (tasks that have it)")
+    ev.add_argument("--plant-split", dest="plant_split", default=None,
+                    help="train | test_interp | test_extrap (tasks that have it)")
+    ev.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="env keyword for gymnasium.make (TOML value), repeatable, e.g. "
+                         "--set n_particles=8 --set max_episode_steps=20")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+    ev.add_argument("--progress", action="store_true", help="show a progress bar on stderr")
+    ev.set_defaults(func=_cmd_evaluate)
     return parser
 
 
@@ -277,6 +301,86 @@ def _cmd_sweep(args) -> int:
               f"{summary.path}; {summary.unstable} unstable, {summary.empty} empty; "
               f"{summary.wall_time_s:.1f} s "
               f"on {summary.engine}")
+    return EXIT_OK
+
+
+# ---------------------------------------------------------------- evaluate
+def _policy_spec(spec: str):
+    """``--policy``: (policy, env kwargs from the model's training record)."""
+    from . import benchmark as B
+    allowed = "random, constant:U0,U1 (numbers) or a directory with an SB3 model.zip"
+    if spec == "random":
+        return None, {}              # made once the seed is checked
+    if spec.startswith("constant:"):
+        try:
+            action = [float(v) for v in spec[len("constant:"):].split(",")]
+        except ValueError:
+            invalid("--policy", spec, allowed)
+        if not action or not all(math.isfinite(v) for v in action):
+            invalid("--policy", spec, allowed)
+        return B.constant_policy(action), {}
+    path = Path(spec)
+    if not (path / "model.zip").is_file():
+        invalid("--policy", spec, allowed + f" ({path / 'model.zip'} is not a file)")
+    try:
+        from stable_baselines3 import PPO
+    except ImportError:
+        invalid("--policy", spec, "random or constant:U0,U1 here: an SB3 model needs the rl "
+                "extra (pip install -e .[rl])")
+    from .control import SB3Policy
+    record = {}
+    if (path / "train.json").is_file():
+        record = json.loads((path / "train.json").read_text())
+    try:
+        model = PPO.load(path / "model.zip", device="cpu")
+        norm = path / "vecnormalize.pkl"
+        policy = SB3Policy(model, norm if norm.exists() else None)
+    except Exception as exc:    # noqa: BLE001 - SB3 / pickle raise anything on a bad file
+        invalid("--policy", spec, f"a loadable SB3 PPO model ({type(exc).__name__}: {exc})")
+    kwargs = record.get("env_kwargs", {}) if isinstance(record, dict) else {}
+    return policy, dict(kwargs) if isinstance(kwargs, dict) else {}
+
+
+def _cmd_evaluate(args) -> int:
+    import gymnasium as gym
+    from . import benchmark as B
+    # --- all input checks before any episode runs
+    B.evaluation_seeds(args.seed, args.episodes)
+    env_id = args.env_id.split(":", 1)[-1]
+    if env_id not in gym.registry:
+        invalid("ENV_ID", args.env_id, "a registered env id (vibrogym's: "
+                + ", ".join(k for k in gym.registry if k.startswith("Vibro")) + ")")
+    if args.difficulty is not None:
+        from .validation import choice
+        choice("--difficulty", args.difficulty, B.DIFFICULTIES)
+    if args.plant_split is not None:
+        from .validation import choice
+        choice("--plant-split", args.plant_split, B.PLANT_SPLITS)
+    overrides = parse_overrides(args.overrides)
+    policy, model_kwargs = _policy_spec(args.policy)
+    if policy is None:
+        policy = B.random_policy(seed=args.seed)
+    kwargs = {**model_kwargs, **overrides}         # --set wins over the model's record
+    res = B.evaluate(args.env_id, policy, difficulty=args.difficulty,
+                     plant_split=args.plant_split, episodes=args.episodes, seed=args.seed,
+                     env_kwargs=kwargs, progress=args.progress)
+    if args.json:
+        print(json_text(res.to_dict()), flush=True)
+        return EXIT_OK
+    lines = [
+        f"env                    {res.env_id}  (difficulty {res.difficulty}, plant split "
+        f"{res.plant_split})",
+        f"policy                 {res.policy}",
+        f"episodes               {res.episodes} on seeds {res.seeds[0]} .. {res.seeds[-1]}, "
+        f"{sum(res.lengths)} steps, wall time {res.wall_time_s:.1f} s",
+        f"return                 {res.mean_return:.4g} ± {res.std_return:.3g} (mean ± sd over "
+        "episodes)"]
+    lines += [f"{k:<22} {v:.4g}" for k, v in res.metrics.items()]
+    lines.append("score                  " + ("n/a (no reference returns registered)"
+                                        if res.score is None else
+                                        f"{res.score:.1f}  (J_ref = {res.reference[0]:.4g}, "
+                                        f"J_random = {res.reference[1]:.4g})"))
+    print("\n".join(lines), flush=True)
     return EXIT_OK
 
 
