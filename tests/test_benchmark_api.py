@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from vibrogym.benchmark import (EvaluationResult, constant_policy, drive_metrics, evaluate,
+from vibrogym.benchmark import (REFERENCES, EvaluationResult, constant_policy, drive_metrics, evaluate,
                                 evaluation_seeds, random_policy, score, setpoint_metrics)
 from vibrogym.benchmark_stats import bootstrap_ci, iqm
 from vibrogym.cli import main
@@ -104,6 +104,17 @@ def test_evaluate_constant_policy_metrics_and_score():
                  env_kwargs=TINY)
     assert s.metrics["drive_total_variation"] == 0.0 and s.metrics["share_at_bounds"] == 0.0
     assert s.metrics["tracking_error"] >= 0.0 and "CallablePolicy" in s.policy
+
+
+def test_registered_reference_scores_the_default_configuration_only():
+    j_ref, j_rand = REFERENCES[("VibroConveyor-v0", None, None)]
+    assert j_ref > j_rand
+    pol = constant_policy([-0.43, 0.5])          # a = 0.1 mm, f = 100 Hz
+    r = evaluate("VibroConveyor-v0", pol, episodes=1, env_kwargs={"max_episode_steps": 100})
+    assert r.score is None and r.reference is None              # kwargs: not the default
+    d = evaluate("VibroConveyor-v0", pol, episodes=1)
+    assert d.reference == (j_ref, j_rand)
+    assert d.score == pytest.approx(100 * (d.mean_return - j_rand) / (j_ref - j_rand))
 
 
 def test_evaluate_refuses_bad_input_loudly():

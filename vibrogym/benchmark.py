@@ -19,7 +19,8 @@ contract"; ``vibrogym evaluate`` is its CLI):
   metrics (task authors add theirs with :func:`register_metrics`, naming the info keys
   the episode must record); :data:`REFERENCES` -- ``(env_id, difficulty, plant_split) ->
   (J_ref, J_random)``, the returns of the task's classical reference controller and of
-  the random policy under this protocol, from which the score is
+  the random policy under this protocol on the env's default configuration (no
+  ``env_kwargs``), from which the score is
   ``100 (J - J_random) / (J_ref - J_random)``.
 * :func:`random_policy`, :func:`constant_policy` -- the policies behind J_random and the
   best constant policy.
@@ -51,7 +52,13 @@ EVAL_SEED_BASE = 10_000          # training seeds are 0 .. EVAL_SEED_BASE - 1 by
 SEEDS_PER_EVAL = 1000            # episodes of one evaluation seed: k < 1000
 
 METRICS: dict[str, Callable[[Episode], dict]] = {}
-REFERENCES: dict[tuple[str, str | None, str | None], tuple[float, float]] = {}
+REFERENCES: dict[tuple[str, str | None, str | None], tuple[float, float]] = {
+    # default configuration, 50 episodes on seeds 10000 .. 10049 (evaluate(..., episodes=50));
+    # J_ref: agents/pi_controller.PIController(kc=1.12e-3, tau_i=0.056, frequency=100.0), the
+    # SIMC gains of docs/agents.md; J_random: random_policy(seed=0).  Spread over episodes
+    # (sd): 1.16 and 3.93.  Command: docs/evaluate.md ("Reference returns").
+    ("VibroConveyor-v0", None, None): (-7.382, -43.45),
+}
 RESET_OPTIONS: dict[str, Callable[[int], dict | None]] = {}
 
 
@@ -252,7 +259,9 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     plus ``difficulty`` / ``plant_split`` only when given (an env that refuses them gives a
     ``ValueError``).  Episode k resets with seed ``10_000 + 1000 seed + k`` and the options
     ``RESET_OPTIONS[env_id](k)`` if registered.  ``reference``: (J_ref, J_random) for the
-    score, overriding ``REFERENCES[env_id, difficulty, plant_split]``.  ``progress``: a tqdm
+    score, overriding ``REFERENCES[env_id, difficulty, plant_split]``, which is used only
+    when ``env_kwargs`` is empty (the references were measured on the default
+    configuration: other kwargs give ``score=None`` unless ``reference`` is given).  ``progress``: a tqdm
     bar over episodes on stderr.
     """
     if not isinstance(env_id, str):
@@ -272,7 +281,9 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     if bare not in gym.registry:
         invalid("env_id", env_id, "a registered Gymnasium env id (vibrogym's: "
                 + ", ".join(k for k in gym.registry if k.startswith("Vibro")) + ")")
-    ref = REFERENCES.get((bare, difficulty, plant_split)) if reference is None else reference
+    # registered references hold for the env's default configuration only
+    ref = reference if reference is not None else \
+        (None if kwargs else REFERENCES.get((bare, difficulty, plant_split)))
     ref = None if ref is None else _reference(ref)
     ctrl = as_controller(policy)
     metric_fn = METRICS.get(bare)

@@ -376,7 +376,7 @@ def _cmd_evaluate(args) -> int:
         f"return                 {res.mean_return:.4g} ± {res.std_return:.3g} (mean ± sd over "
         "episodes)"]
     lines += [f"{k:<22} {v:.4g}" for k, v in res.metrics.items()]
-    lines.append("score                  " + ("n/a (no reference returns registered)"
+    lines.append("score                  " + ("n/a (no reference returns for this env and configuration)"
                                         if res.score is None else
                                         f"{res.score:.1f}  (J_ref = {res.reference[0]:.4g}, "
                                         f"J_random = {res.reference[1]:.4g})"))
