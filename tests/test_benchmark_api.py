@@ -145,6 +145,17 @@ def test_cli_evaluate_json(capsys):
     assert "tracking_error" in capsys.readouterr().out
 
 
+def test_cli_evaluate_sb3_model_dir(capsys):
+    pytest.importorskip("stable_baselines3")
+    from pathlib import Path
+    model = Path(__file__).resolve().parent.parent / "agents" / "models" / "ppo_setpoint"
+    assert main(["evaluate", "VibroConveyor-v0", "--policy", str(model), "--episodes", "1",
+                 "--json", *TINY_SET]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["policy"] == "SB3Policy(PPO)" and rec["lengths"] == [4]
+    assert rec["env_kwargs"]["setpoint_schedule"] == "random"     # from its train.json
+
+
 @pytest.mark.parametrize("args, word", [
     (["--policy", "nonsense"], "--policy"),
     (["--policy", "constant:1,x"], "--policy"),

@@ -121,7 +121,7 @@ class ConstantPolicy:
         return self.action.copy()
 
     def __repr__(self) -> str:
-        return f"ConstantPolicy({self.action.tolist()})"
+        return "ConstantPolicy([" + ", ".join(f"{v:.6g}" for v in self.action) + "])"
 
 
 def random_policy(env=None, seed: int = 0) -> RandomPolicy:
