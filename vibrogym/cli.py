@@ -1,7 +1,9 @@
 """Command-line interface: ``vibrogym run | bench | sweep | evaluate ...`` (also ``python -m vibrogym``).
 
-This module owns argument parsing, the ``--set key=value`` scene overrides,
-the human-readable and ``--json`` reports and the exit codes:
+This module owns argument parsing, ``vibrogym run`` and its human-readable and ``--json``
+reports; the bench, sweep and evaluate commands are :mod:`vibrogym.cli_commands`, and the
+pieces all share (``--set key=value`` overrides, output checks, exit codes)
+:mod:`vibrogym.cli_common`.  Exit codes:
 
 * 0 -- success;
 * 2 -- bad input (argparse usage errors, an invalid or unknown scene field, an
@@ -24,82 +26,23 @@ Example::
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
 import sys
 import time
-import tomllib
 import warnings
-from pathlib import Path
 
 
 from . import __version__
 from .errors import SimulationUnstable
 from .jsonout import json_text
+from .cli_commands import cmd_bench, cmd_evaluate, cmd_sweep
+from .cli_common import (EXIT_OK, EXIT_OUTPUT, EXIT_UNSTABLE, EXIT_USAGE,  # noqa: F401
+                         PLOT_SUFFIXES, check_output, parse_overrides, write_outputs)
 from .validation import integer, invalid, number
 
 __all__ = ["main", "build_parser", "parse_overrides", "check_output", "PLOT_SUFFIXES"]
 
-EXIT_OK, EXIT_USAGE, EXIT_UNSTABLE, EXIT_OUTPUT = 0, 2, 3, 4
-# picture formats of --plot / --chart: the ones the non-interactive Agg setup writes
-# (raster PNG and the vector SVG and PDF backends); the format follows the suffix
-PLOT_SUFFIXES = (".png", ".svg", ".pdf")
-
-
-class _InputError(ValueError):
-    """Bad command-line input found before the simulation starts."""
-
-
 # ------------------------------------------------------------------ parsing
-def parse_overrides(items: list[str] | None) -> dict:
-    """``["key=value", ...]`` -> dict; values are read as TOML (``0.8``, ``true``, ``"hertz"``).
-
-    A value that is not valid TOML is kept as the raw string, so
-    ``--set normal_model=hertz`` works without quotes.
-    """
-    out: dict = {}
-    for item in items or []:
-        key, sep, raw = item.partition("=")
-        key, raw = key.strip(), raw.strip()
-        if not sep or not key:
-            raise _InputError(f"--set {item!r} is invalid: must be KEY=VALUE, e.g. flat_ratio=0.81")
-        try:
-            value = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError:
-            value = raw
-        out[key] = value
-    return out
-
-
-def check_output(option: str, path, suffixes: tuple[str, ...] | None = None) -> Path:
-    """``path`` as a Path if a file can be written there, else ValueError naming ``option``:
-    the suffix is one of ``suffixes`` (case-insensitive; None: any), the path is not a
-    directory, its parent directory exists, and the file (if it exists) or the directory
-    (if not) is writable -- tried, not guessed from permission bits.  Nothing is left
-    behind: an existing file is opened for appending and closed unchanged, a new one is
-    created and removed."""
-    p = Path(path)
-    if suffixes is not None and p.suffix.lower() not in suffixes:
-        invalid(option, str(path), "a file name ending in " + ", ".join(suffixes))
-    if p.is_dir() or str(path).endswith(os.sep):
-        invalid(option, str(path), "a file, not a directory")
-    parent = p.parent
-    if not parent.is_dir():
-        invalid(option, str(path), f"a file in an existing directory ({parent} "
-                f"{'is not a directory' if parent.exists() else 'does not exist'})")
-    try:
-        if p.exists():
-            with open(p, "ab"):
-                pass
-        else:
-            os.close(os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
-            os.unlink(p)
-    except OSError as exc:
-        invalid(option, str(path), f"a writable file ({exc.strerror or exc})")
-    return p
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``vibrogym`` command."""
     parser = argparse.ArgumentParser(
@@ -161,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="write the particle-steps/s against n chart to this file "
                             "(.png, .svg or .pdf)")
     bench.add_argument("--json", action="store_true", help="print the raw result as JSON")
-    bench.set_defaults(func=_cmd_bench)
+    bench.set_defaults(func=cmd_bench)
 
     sweep = sub.add_parser(
         "sweep", help="run a grid of drive settings, shapes and seeds in parallel into a CSV",
@@ -208,7 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--no-progress", dest="progress", action="store_false",
                        help="no progress bar")
     sweep.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    sweep.set_defaults(func=_cmd_sweep)
+    sweep.set_defaults(func=cmd_sweep)
 
     ev = sub.add_parser(
         "evaluate", help="evaluate a policy on a task: return, physical metrics, score",
@@ -232,159 +175,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "--set n_particles=8 --set max_episode_steps=20")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
     ev.add_argument("--progress", action="store_true", help="show a progress bar on stderr")
-    ev.set_defaults(func=_cmd_evaluate)
+    ev.set_defaults(func=cmd_evaluate)
     return parser
 
 
-def _write_outputs(writers) -> int:
-    """Run each (what, write) after the result was printed; an error line per failure."""
-    code = EXIT_OK
-    for what, write in writers:
-        try:
-            write()
-        except Exception as exc:             # noqa: BLE001 -- the result is printed already
-            print(f"error: could not write {what}: {type(exc).__name__}: {exc} "
-                  "(the result above is complete)",
-                  file=sys.stderr)
-            code = EXIT_OUTPUT
-    return code
-
-
-def _cmd_bench(args) -> int:
-    from .studies import bench as B
-    markdown = args.markdown and check_output("--markdown", args.markdown)
-    chart = args.chart and check_output("--chart", args.chart, PLOT_SUFFIXES)
-    if args.quick:
-        result = B.run_benchmark(flat_ratios=(1.0, 0.64), counts=(105, 420), batch_worlds=(1, 2),
-                                 compile_time=False, particle_steps=2e6)
-    else:
-        result = B.run_benchmark()
-    table = B.format_markdown(result)
-    print(json_text(result, indent=1) if args.json else table, flush=True)
-    writers = []
-    if markdown:
-        writers.append((f"--markdown {markdown}", lambda: markdown.write_text(table)))
-    if chart:
-        writers.append((f"--chart {chart}", lambda: B.plot_chart(result, str(chart))))
-    return _write_outputs(writers)
-
-
-# ------------------------------------------------------------------- sweep
-def _cmd_sweep(args) -> int:
-    from .studies import sweep as S
-
-    integer("workers", args.workers, "an integer >= 0", lambda v: v >= 0, none_ok=True)
-    if not args.dry_run:
-        check_output("--out", args.out)
-    points = S.make_grid(scene=args.scene, overrides=parse_overrides(args.overrides),
-                         amplitudes=args.amplitude, frequencies=args.frequency,
-                         periods=args.period, angles=args.angle, flat_ratios=args.flat_ratio,
-                         seeds=args.seeds, settle=args.settle, duration=args.duration,
-                         n_windows=args.windows)
-    if args.dry_run:
-        left = len(S.pending(points, args.out, retry_failed=args.retry_failed))
-        summary = {"path": args.out, "total": len(points), "left": left}
-        print(json.dumps(summary) if args.json else
-              f"{len(points)} points, {left} not yet in {args.out}")
-        return EXIT_OK
-    try:
-        summary = S.run_sweep(points, args.out, workers=args.workers, address=args.address,
-                              progress=args.progress, retry_failed=args.retry_failed)
-    except KeyboardInterrupt:
-        print(f"interrupted: finished points are kept in {args.out}; run the same command "
-              "again to resume", file=sys.stderr)
-        return 130
-    if args.json:
-        print(json_text(summary.to_dict()))
-    else:
-        print(f"{summary.total} points: {summary.run} run, {summary.skipped} already in "
-              f"{summary.path}; {summary.unstable} unstable, {summary.empty} empty; "
-              f"{summary.wall_time_s:.1f} s "
-              f"on {summary.engine}")
-    return EXIT_OK
-
-
-# ---------------------------------------------------------------- evaluate
-def _policy_spec(spec: str):
-    """``--policy``: (policy, env kwargs from the model's training record)."""
-    from . import benchmark as B
-    allowed = "random, constant:U0,U1 (numbers) or a directory with an SB3 model.zip"
-    if spec == "random":
-        return None, {}              # made once the seed is checked
-    if spec.startswith("constant:"):
-        try:
-            action = [float(v) for v in spec[len("constant:"):].split(",")]
-        except ValueError:
-            invalid("--policy", spec, allowed)
-        if not action or not all(math.isfinite(v) for v in action):
-            invalid("--policy", spec, allowed)
-        return B.constant_policy(action), {}
-    path = Path(spec)
-    if not (path / "model.zip").is_file():
-        invalid("--policy", spec, allowed + f" ({path / 'model.zip'} is not a file)")
-    try:
-        from stable_baselines3 import PPO
-    except ImportError:
-        invalid("--policy", spec, "random or constant:U0,U1 here: an SB3 model needs the rl "
-                "extra (pip install -e .[rl])")
-    from .control import SB3Policy
-    record = {}
-    if (path / "train.json").is_file():
-        record = json.loads((path / "train.json").read_text())
-    try:
-        model = PPO.load(path / "model.zip", device="cpu")
-        norm = path / "vecnormalize.pkl"
-        policy = SB3Policy(model, norm if norm.exists() else None)
-    except Exception as exc:    # noqa: BLE001 - SB3 / pickle raise anything on a bad file
-        invalid("--policy", spec, f"a loadable SB3 PPO model ({type(exc).__name__}: {exc})")
-    kwargs = record.get("env_kwargs", {}) if isinstance(record, dict) else {}
-    return policy, dict(kwargs) if isinstance(kwargs, dict) else {}
-
-
-def _cmd_evaluate(args) -> int:
-    import gymnasium as gym
-    from . import benchmark as B
-    # --- all input checks before any episode runs
-    B.evaluation_seeds(args.seed, args.episodes)
-    env_id = args.env_id.split(":", 1)[-1]
-    if env_id not in gym.registry:
-        invalid("ENV_ID", args.env_id, "a registered env id (vibrogym's: "
-                + ", ".join(k for k in gym.registry if k.startswith("Vibro")) + ")")
-    if args.difficulty is not None:
-        from .validation import choice
-        choice("--difficulty", args.difficulty, B.DIFFICULTIES)
-    if args.plant_split is not None:
-        from .validation import choice
-        choice("--plant-split", args.plant_split, B.PLANT_SPLITS)
-    overrides = parse_overrides(args.overrides)
-    policy, model_kwargs = _policy_spec(args.policy)
-    if policy is None:
-        policy = B.random_policy(seed=args.seed)
-    kwargs = {**model_kwargs, **overrides}         # --set wins over the model's record
-    res = B.evaluate(args.env_id, policy, difficulty=args.difficulty,
-                     plant_split=args.plant_split, episodes=args.episodes, seed=args.seed,
-                     env_kwargs=kwargs, progress=args.progress)
-    if args.json:
-        print(json_text(res.to_dict()), flush=True)
-        return EXIT_OK
-    lines = [
-        f"env                    {res.env_id}  (difficulty {res.difficulty}, plant split "
-        f"{res.plant_split})",
-        f"policy                 {res.policy}",
-        f"episodes               {res.episodes} on seeds {res.seeds[0]} .. {res.seeds[-1]}, "
-        f"{sum(res.lengths)} steps, wall time {res.wall_time_s:.1f} s",
-        f"return                 {res.mean_return:.4g} ± {res.std_return:.3g} (mean ± sd over "
-        "episodes)"]
-    lines += [f"{k:<22} {v:.4g}" for k, v in res.metrics.items()]
-    lines.append("score                  " + ("n/a (no reference returns for this env and configuration)"
-                                        if res.score is None else
-                                        f"{res.score:.1f}  (J_ref = {res.reference[0]:.4g}, "
-                                        f"J_random = {res.reference[1]:.4g})"))
-    print("\n".join(lines), flush=True)
-    return EXIT_OK
-
-
-# --------------------------------------------------------------------- run
 def _drive(args) -> tuple[float, float, float]:
     a = number("amplitude", args.amplitude, "a finite number >= 0 (m)", lambda v: v >= 0)
     if args.period is not None:
@@ -462,7 +256,7 @@ def _cmd_run(args) -> int:
                  f"V_m = {res.conveying_velocity * 1e3:.2f} mm/s")
         save_flow_pattern(sim, plot, title=title)
 
-    return _write_outputs([(f"--plot {plot}", write_plot)])
+    return write_outputs([(f"--plot {plot}", write_plot)])
 
 
 def _run_ensemble(args, scene, drive, settle, duration, overrides) -> int:
