@@ -15,14 +15,14 @@ from ..drive_rules import (DEFAULT_AMPLITUDE_RANGE, DEFAULT_FREQUENCY_RANGE, che
 
 __all__ = ["EnvConfig", "TASKS", "OBS_MODES", "SCHEDULES", "PHYSICAL_PARAMS", "TASK_SCENES"]
 
-TASKS = ("setpoint", "throughput")
+TASKS = ("setpoint", "throughput", "feed_rate")
 OBS_MODES = ("privileged", "sensors")     # pile statistics | what a plant measures
 SCHEDULES = ("constant", "step", "random")
 # physical parameters settable as env kwargs, per episode in reset(options) and in `randomize`
 PHYSICAL_PARAMS = ("flat_ratio", "friction_pp", "friction_pw", "restitution_pp",
                    "restitution_pw", "n_particles", "trough_angle_deg")
 # each task's default scene (a name in envs/)
-TASK_SCENES = {"setpoint": "periodic", "throughput": "recirculating"}
+TASK_SCENES = {"setpoint": "periodic", "throughput": "recirculating", "feed_rate": "feeder"}
 
 
 @dataclass(frozen=True)
@@ -48,11 +48,23 @@ class EnvConfig:
     effort_weight: float = 0.1
     action_rate_limit: float | None = None      # max change of each action entry per step
     action_change_weight: float = 0.0           # reward weight of the action-change cost
-    obs_mode: str = "privileged"                # "privileged" (pile statistics) | "sensors"
+    obs_mode: str | None = None                 # "privileged" | "sensors"; None = "sensors"
+                                                # for task "feed_rate", else "privileged"
+    difficulty: str | None = None               # feed_rate only: "easy" | "medium" | "hard"
+    feed_rate: object = None                    # feed_rate only: dict of FeedRateConfig fields
 
     def __post_init__(self):
         s = object.__setattr__
         V.choice("task", self.task, TASKS)
+        if self.obs_mode is None:
+            s(self, "obs_mode", "sensors" if self.task == "feed_rate" else "privileged")
+        if self.task == "feed_rate":        # the task's own options (vibrogym.env.feed_rate)
+            from .feed_rate import FeedRateConfig
+            s(self, "feed_rate", FeedRateConfig.from_spec(self.feed_rate, self.difficulty))
+            s(self, "difficulty", self.feed_rate.difficulty)
+        elif self.difficulty is not None or self.feed_rate is not None:
+            V.invalid("difficulty / feed_rate", (self.difficulty, self.feed_rate),
+                      "None unless task = 'feed_rate'")
         V.choice("obs_mode", self.obs_mode, OBS_MODES)
         s(self, "control_interval", V.number("control_interval", self.control_interval,
                                             "a finite number > 0 (s)", lambda v: v > 0))

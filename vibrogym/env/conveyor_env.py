@@ -28,7 +28,8 @@ from .sensor_obs import SensorObserver, sensor_obs_names
 __all__ = ["VibroConveyorEnv"]
 
 _RESET_OPTIONS = PHYSICAL_PARAMS + ("setpoint", "schedule", "setpoint_schedule",
-                                         "setpoint_step", "setpoint_step_time", "pile_index")
+                                         "setpoint_step", "setpoint_step_time", "pile_index",
+                                         "disturbances")
 
 
 class VibroConveyorEnv(gym.Env):
@@ -45,7 +46,11 @@ class VibroConveyorEnv(gym.Env):
     vessel stay continuous) and holds them for one control interval while the
     DEM advances (``Simulation.set_drive`` + ``Simulation.step``).
 
-    Tasks (``task``): ``"setpoint"`` (``VibroConveyor-v0``) -- make the
+    Task ``"feed_rate"`` (``VibroFeedRate-v0``, default scene ``feeder``, default
+    ``obs_mode="sensors"``): track a mass-flow setpoint (kg/s) on the discharge scale,
+    under lot changes, gate blockages and tares; kwargs ``difficulty`` and ``feed_rate``;
+    its logic, observation entries and reward are in :mod:`vibrogym.env.feed_rate`
+    (docs/tasks.md).  Tasks (``task``): ``"setpoint"`` (``VibroConveyor-v0``) -- make the
     conveying velocity track a setpoint with little drive effort, default on
     the shipped ``periodic`` bed (40 paper particles, a 10-diameter periodic
     trough segment, steady state without end effects); ``"throughput"``
@@ -322,6 +327,8 @@ class VibroConveyorEnv(gym.Env):
         self._explicit = tuple(scene_overrides or ())      # fields the preset must not touch
         self.scene = core.episode_scene(nominal, self.params, self.fidelity, self._explicit)
         self.randomize = core.check_randomize(randomize, self.scene)
+        if scale is None and self.cfg.task == "feed_rate":   # the difficulty's scale
+            scale = self.cfg.feed_rate.scale_config()
         self.scale_config = core.resolve_scale(scale, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:
@@ -377,7 +384,7 @@ class VibroConveyorEnv(gym.Env):
             k = int(self.np_random.integers(self.pile_cache_size))
         self.task = core.make_task(self.cfg, self.np_random, options)
         pile = PILES.get(scene, int(k), donor=donor_scene(scene, self.scene),
-                              relax=self.cfg.task == "throughput")
+                              relax=self.cfg.task in ("throughput", "feed_rate"))
         sim = Simulation(scene, seed=int(k), settle=False)
         pile.place_into(sim)
         if scene.is_resonant:    # the tray at rest, undriven; a new stroke limiter
@@ -395,6 +402,8 @@ class VibroConveyorEnv(gym.Env):
         self._n_steps = max(1, int(round(self.cfg.control_interval / sim.dt)))
         self._mass_out = 0.0
         self._elapsed = 0.0
+        if hasattr(self.task, "start"):          # task hooks: vibrogym.env.feed_rate
+            self.task.start(self)
         if self.sensor_suite is not None:
             self.observer = SensorObserver(self.sensor_suite, self.cfg, self.scene,
                                            self.np_random.spawn(1)[0])
@@ -431,6 +440,8 @@ class VibroConveyorEnv(gym.Env):
         cfg, sim = self.cfg, self.sim
         cmd = core.map_action(action, cfg, self.last_action, sim.scene.is_resonant)
         setpoint = None if self.task is None else self.task.value
+        if hasattr(self.task, "before_step"):    # mid-episode events (feed_rate)
+            self.task.before_step(self)
         before = snapshot(sim)
         cmd = drive.apply_drive(sim, cmd, cfg, self.limiter)
         return cmd, setpoint, before
@@ -447,7 +458,10 @@ class VibroConveyorEnv(gym.Env):
         span = after.time - before.time
         self._mass_out += thr * span
         self._elapsed += span
-        rew, terms = core.reward(cfg, self.scales, v_m, thr, setpoint, cmd)
+        if hasattr(self.task, "reward"):         # the task's own reward (feed_rate)
+            rew, terms = self.task.reward(self, thr, setpoint, cmd, span)
+        else:
+            rew, terms = core.reward(cfg, self.scales, v_m, thr, setpoint, cmd)
         if self.task is not None:
             self.task.advance()
         if self.observer is not None:

@@ -1,7 +1,8 @@
 """Gymnasium registration of the conveyor environments (run on ``import vibrogym``).
 
-Registers ``VibroConveyor-v0`` (setpoint tracking) and
-``VibroConveyorThroughput-v0`` (throughput) with their entry point, the native
+Registers ``VibroConveyor-v0`` (setpoint tracking),
+``VibroConveyorThroughput-v0`` (throughput) and ``VibroFeedRate-v0`` (feed-rate control,
+:mod:`vibrogym.env.feed_rate`) with their entry point, the native
 vector env as ``vector_entry_point`` and ``max_episode_steps``.  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
 loads no entry-point plugins).  The env module itself is imported only when an
@@ -19,7 +20,10 @@ MAX_EPISODE_STEPS = 100          # 5 s simulated at the default control interval
 ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
+    "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
 }
+# per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
+EPISODE_STEPS = {"VibroFeedRate-v0": 300}
 
 
 def register_envs() -> None:
@@ -27,7 +31,8 @@ def register_envs() -> None:
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in registry:
             register(id=env_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
-                     max_episode_steps=MAX_EPISODE_STEPS, kwargs=dict(kwargs))
+                     max_episode_steps=EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS),
+                     kwargs=dict(kwargs))
 
 
 register_envs()

@@ -41,7 +41,7 @@ def sensor_obs_names(task: str, suite: SensorSuite, resonant: bool = False) -> t
     names += ["surface_velocity", "amplitude", "frequency", "hopper_level"]
     if resonant:
         names += list(RESONANT_SENSOR_NAMES)
-    if task == "setpoint":
+    if task in ("setpoint", "feed_rate"):
         names.append("setpoint")
     names += [f"valid_{s}" for s in instruments(resonant)]
     return tuple(names)
@@ -126,6 +126,6 @@ class SensorObserver:
         if self.resonant:
             parts.append([r["tray_phase"] / np.pi, r["drive_power"] / self.power_scale])
         if task is not None:
-            parts.append([task.value / cfg.velocity_scale])
+            parts.append([task.scaled_value(cfg)])
         parts.append([1.0 if valid[n] else 0.0 for n in self.names])
         return np.concatenate([np.asarray(p, dtype=np.float64) for p in parts])

@@ -48,6 +48,9 @@ OBS_NAMES = {
     "throughput": ("conveying_velocity", "throughput", "mean_throughput", "centroid_x",
                    "centroid_y", "spread_x", "height", "in_flight", "rms_speed",
                    "amplitude", "frequency"),
+    "feed_rate": ("conveying_velocity", "setpoint", "mass_flow", "centroid_x",
+                  "centroid_y", "spread_x", "height", "in_flight", "rms_speed",
+                  "amplitude", "frequency"),
 }
 OBS_SIZE = 11
 
@@ -162,9 +165,19 @@ class SetpointTask:
         else:
             self._update()
 
+    def scaled_value(self, cfg) -> float:
+        """The setpoint entry of the sensor observation (/ velocity_scale)."""
+        return self.value / cfg.velocity_scale
+
 
 def make_task(cfg: EnvConfig, rng: np.random.Generator, options: dict) -> SetpointTask | None:
-    """The episode's task state (None for the throughput task); options override cfg."""
+    """The episode's task state (None for the throughput task); options override cfg.
+
+    Task ``"feed_rate"``: a :class:`vibrogym.env.feed_rate.FeedRateTask` (its own rng
+    stream, spawned from ``rng``), whose hooks the env calls (see that module)."""
+    if cfg.task == "feed_rate":
+        from .feed_rate import FeedRateTask
+        return FeedRateTask(cfg, cfg.feed_rate, rng.spawn(1)[0], options)
     if cfg.task != "setpoint":
         return None
     sched = options.get("schedule", options.get("setpoint_schedule", cfg.setpoint_schedule))
@@ -227,8 +240,10 @@ def observation(cfg: EnvConfig, scales: ObsScales, sim: Simulation, v_m: float,
     if math.isnan(a):         # a resonant tray before its first whole period: at rest
         a = 0.0
     vs = scales.velocity
-    if task is not None:
+    if isinstance(task, SetpointTask):
         second, third = task.value / vs, (task.value - v_m) / vs
+    elif task is not None:       # the extension point (e.g. feed_rate: setpoint, true flow)
+        second, third = task.privileged_entries()
     else:
         second, third = throughput / scales.throughput, mean_throughput / scales.throughput
     if st.n_active > 0:

@@ -1,0 +1,155 @@
+"""VibroFeedRate-v0 (vibrogym.env.feed_rate): API, events, vector env, determinism, mass
+balance, and the reference PI against a constant drive, on a tiny soft feeder."""
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vibrogym as vg
+from vibrogym.dem import layout as L
+from vibrogym.env.feed_rate import DIFFICULTY, FeedRateConfig
+from agents.feed_rate_pi import FeedRatePI
+from agents.open_loop import drive_to_action
+
+ID = "vibrogym:VibroFeedRate-v0"
+# a tiny soft feeder: 60 particles, a 0.1 m trough; events squeezed into 2 s
+TINY = dict(stiffness_scale=100.0, control_interval=0.05,
+            scene_overrides=dict(n_particles=60, trough_length=0.1),
+            feed_rate=dict(horizon=2.0, step_every=(0.5, 1.0), lot_changes=1, blockages=1,
+                           tares=1, blockage_duration=0.3))
+
+
+def make(**kw):
+    return gym.make(ID, **{**TINY, "max_episode_steps": 40, **kw})
+
+
+def rollout(env, seed, n, rng_seed=0):
+    rng = np.random.default_rng(rng_seed)
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
+        out.append((obs, r, info["mass_flow"], info["setpoint"]))
+    return out
+
+
+def test_registration_and_spaces():
+    spec = gym.spec("VibroFeedRate-v0")
+    assert spec.max_episode_steps == 300 and spec.reward_threshold is None
+    assert spec.kwargs["control_interval"] == 0.1
+    env = make()
+    u = env.unwrapped
+    assert u.cfg.obs_mode == "sensors" and u.cfg.difficulty == "medium"
+    assert "setpoint" in u.obs_names and "scale_history_9" in u.obs_names
+    assert env.observation_space.shape == (31,)
+    priv = make(obs_mode="privileged").unwrapped
+    assert priv.obs_names[1:3] == ("setpoint", "mass_flow")
+
+
+def test_env_checkers():
+    from gymnasium.utils.env_checker import check_env
+    env = make()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.simplefilter("ignore", vg.PileNotSettledWarning)
+        check_env(env.unwrapped)
+        try:
+            from stable_baselines3.common.env_checker import check_env as sb3_check
+        except ImportError:
+            sb3_check = None
+        if sb3_check is not None:
+            sb3_check(env)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_difficulty_table_sets_scale_and_events():
+    for level, row in DIFFICULTY.items():
+        u = gym.make(ID, difficulty=level, **{k: v for k, v in TINY.items()
+                                               if k != "feed_rate"}).unwrapped
+        assert u.scale_config.time_constant == row["scale_tau"]
+        assert u.scale_config.noise_std == row["scale_noise"]
+        assert u.cfg.feed_rate.lot_changes == row["lot_changes"]
+    with pytest.raises(ValueError, match="difficulty"):
+        gym.make(ID, difficulty="brutal")
+    with pytest.raises(ValueError, match="difficulty"):
+        gym.make("vibrogym:VibroConveyor-v0", difficulty="easy")
+    with pytest.raises(ValueError, match="flow_range"):
+        FeedRateConfig(flow_range=(0.1, 0.05))
+
+
+def test_events_change_the_running_plant_and_mass_balance_holds():
+    env = make()
+    obs, info = env.reset(seed=3)
+    u = env.unwrapped
+    task = u.task
+    kinds = {kind for evs in task.events.values() for kind, _ in evs}
+    assert kinds == {"lot", "block", "unblock", "tare"}
+    mu0, i0 = task.nominal[L.K_MU_PW], task.nominal[L.K_INLET_INTERVAL]
+    seen = set()
+    removed_before = 0.0
+    for k in range(40):
+        events = {kind for kind, _ in task.events.get(task.k, ())}
+        obs, r, term, trunc, info = env.step(np.array([0.2, 0.5]))
+        mb = info["mass_balance"]
+        parts = mb["hopper"] + mb["trough"] + mb["falling"] + mb["scale"] + mb["removed"]
+        assert parts == pytest.approx(mb["total"], rel=1e-12)
+        if "lot" in events:
+            assert u.sim.world.prm[L.K_MU_PW] != mu0 and info["lot"] == 1
+        if "block" in events:
+            assert u.sim.world.prm[L.K_INLET_INTERVAL] > i0 and info["supply"] < 1
+        if "unblock" in events:
+            assert u.sim.world.prm[L.K_INLET_INTERVAL] == i0 and info["supply"] == np.inf
+        if "tare" in events:
+            assert info["tared"] and mb["removed"] > removed_before
+        removed_before = mb["removed"]
+        seen |= events
+        # the true flow is the mass discharged over the last second
+        assert r == pytest.approx(-abs(info["mass_flow"] - info["setpoint"]) / 0.1
+                                  + info["reward_effort"] + info["reward_action_change"])
+    assert seen == kinds
+    assert u.sim.scene.friction_pw == pytest.approx(mu0)     # the scene stays nominal
+
+
+def test_determinism_and_vector_env_equal_single_env():
+    a = rollout(make(), 5, 25)
+    b = rollout(make(), 5, 25)
+    for x, y in zip(a[1:], b[1:]):
+        assert np.array_equal(x[0], y[0]) and x[1:] == y[1:]
+    n, seed = 2, 7
+    venv = gym.make_vec(ID, num_envs=n, **{**TINY, "max_episode_steps": 40})
+    singles = [make() for _ in range(n)]
+    obs, _ = venv.reset(seed=seed)
+    for i, env in enumerate(singles):
+        assert np.array_equal(obs[i], env.reset(seed=seed + i)[0])
+    rng = np.random.default_rng(1)
+    for t in range(25):
+        act = rng.uniform(-1, 1, (n, 2))
+        obs, rew, term, trunc, infos = venv.step(act)
+        for i, env in enumerate(singles):
+            o, r, te, tr, info = env.step(act[i])
+            assert np.array_equal(obs[i], o) and rew[i] == r, (t, i)
+            assert infos["mass_flow"][i] == info["mass_flow"]
+    venv.close()
+
+
+def test_reference_pi_tracks_a_step_better_than_a_constant_drive():
+    opts = dict(schedule="step", setpoint=0.05, setpoint_step=0.1, setpoint_step_time=3.0,
+                disturbances=False)
+    env = make(max_episode_steps=120, difficulty="easy", feed_rate=dict(horizon=6.0))
+    from vibrogym.control import run_episode
+    cfg = env.unwrapped.cfg
+    ref = FeedRatePI()
+    a_const = float(np.interp(0.06, ref.lookup_q, ref.lookup_a))   # the mean setpoint's lookup
+    act, _ = drive_to_action(a_const, 100.0, cfg.amplitude_range, cfg.frequency_range)
+    keys = ("mass_flow", "setpoint")
+    const = run_episode(env, lambda obs: act, seed=0, options=opts, record=keys)
+    pi = run_episode(env, FeedRatePI(), seed=0, options=opts, record=keys)
+
+    def mae(ep, k0):            # mean |Q_true - Q*| (kg/s) from step k0 on
+        return float(np.mean(np.abs(ep.info["mass_flow"] - ep.info["setpoint"])[k0:]))
+    print(f"const a={a_const:.3g} return {const.episode_return:.2f} MAE(t>=4s) "
+          f"{mae(const, 80) * 1e3:.1f} g/s; PI return {pi.episode_return:.2f} "
+          f"MAE(t>=4s) {mae(pi, 80) * 1e3:.1f} g/s")
+    assert pi.episode_return > const.episode_return
+    assert mae(pi, 80) < mae(const, 80)

@@ -1,0 +1,269 @@
+"""The feed-rate task (``VibroFeedRate-v0``): gravimetric control of a feeder's mass flow.
+
+This module owns everything of task ``"feed_rate"`` (T1 of ``research/control_tasks.md``)
+that the generic env shell does not: its options (:class:`FeedRateConfig`, the
+difficulty table :data:`DIFFICULTY`), the per-episode task state (:class:`FeedRateTask`:
+the setpoint schedule in kg/s, the disturbance events, the true mass flow over the last
+``flow_window`` s measured from the kernel's discharge events) and its reward.
+
+**Extension point.**  :func:`vibrogym.env.task.make_task` returns a task object; the env
+shell (single and native vector env alike) calls, when the object has them,
+
+* ``task.start(env)`` at the end of ``reset`` (``env.sim``, ``env.scale``,
+  ``env.ledger`` exist): remembers the plant's nominal parameters;
+* ``task.before_step(env)`` in ``begin_step``, before the physics: applies the events
+  due in this interval (lot change, blockage and its end, tare) to the running
+  simulation / scale, and tops the hopper up when it runs low (``refill_level``; a
+  refill of the mass balance, ``info["refilled"]`` particles; the plant would otherwise
+  run dry: the default feeder's 200 particles are 1.15 kg, 13 s at 90 g/s);
+* ``task.reward(env, throughput, setpoint, cmd, span)`` in ``finish_step`` instead of
+  :func:`vibrogym.env.task.reward`, returning ``(reward, terms)``; ``terms`` go into
+  ``info``;
+* ``task.scaled_value(cfg)`` (the setpoint entry of the sensor observation) and
+  ``task.privileged_entries()`` (entries 1 and 2 of the privileged observation);
+* ``task.advance()`` after each interval, ``task.value`` the setpoint (SI) the agent sees.
+
+Mid-episode plant changes write the kernel's parameter array ``sim.world.prm`` in
+place (a view into the vector env's stacked arrays, so both envs see them);
+``sim.scene`` keeps the episode's nominal scene.  A **blockage** restricts the hopper's
+supply (the inlet's least insertion interval, ``K_INLET_INTERVAL``, raised to
+m / (``blockage_fraction`` * high end of ``flow_range``)), a bridge over the outlet; it
+does *not* lower the gate: the API would allow writing ``K_INLET_GATE_H``, but an instant
+lower gate lands on the particles under it and the step goes unstable (overlap > 25 %
+of b, seen on the soft test feeder), so a lower gate is per episode only
+(``scene_overrides={"gate_height": ...}``).  SI units (kg, s, m).
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from .. import validation as V
+from ..contact_params import damping_ratio
+from ..dem import layout as L
+from ..plant import ScaleConfig
+
+__all__ = ["FeedRateConfig", "FeedRateTask", "DIFFICULTY", "FLOW_RANGE"]
+
+# setpoints the default feeder (envs/feeder.toml, 100 Hz) reaches: 24 g/s at a = 0.076 mm,
+# 123 g/s at 0.132 mm, 166 g/s at 0.188 mm (docs/tasks.md); the range leaves headroom
+FLOW_RANGE = (0.03, 0.15)        # kg/s
+
+# difficulty -> scale lag (s), scale noise (kg), lot changes, their relative size,
+# blockages, the hopper's supply during one (a fraction of flow_range's high end), tares
+DIFFICULTY = {
+    "easy":   dict(scale_tau=0.05, scale_noise=0.2e-3, lot_changes=0, lot_size=0.0,
+                   blockages=0, blockage_fraction=1.0, tares=0),
+    "medium": dict(scale_tau=0.2, scale_noise=0.5e-3, lot_changes=1, lot_size=0.3,
+                   blockages=1, blockage_fraction=0.5, tares=1),
+    "hard":   dict(scale_tau=0.2, scale_noise=1.0e-3, lot_changes=2, lot_size=0.5,
+                   blockages=2, blockage_fraction=0.3, tares=2),
+}
+
+
+@dataclass(frozen=True)
+class FeedRateConfig:
+    """Options of the feed-rate task (env kwarg ``feed_rate``: a dict of these fields).
+
+    The difficulty's entries of :data:`DIFFICULTY` are the defaults of the disturbance
+    fields left None here.
+    """
+    difficulty: str = "medium"
+    flow_range: tuple = FLOW_RANGE       # kg/s, setpoints of the schedules
+    flow_scale: float = 0.1              # kg/s, Q_scale: a flow error giving reward -1
+    flow_window: float = 1.0             # s, Q_true = mass discharged over the last window / window
+    step_every: tuple = (10.0, 20.0)     # s, time between setpoint steps ("random" schedule)
+    horizon: float = 30.0                # s, events are drawn in [0.15, 0.9] of it
+    lot_changes: int | None = None       # per episode
+    lot_size: float | None = None        # relative change of friction_pw (+-) and restitution_pw (-)
+    blockages: int | None = None         # per episode
+    blockage_fraction: float | None = None   # supply during a blockage / flow_range high end
+    blockage_duration: float = 2.0       # s
+    tares: int | None = None             # tare events per episode
+    refill_level: float = 0.5            # top the hopper up to capacity when its level falls
+                                         # below this fraction of it (0 = never)
+
+    def __post_init__(self):
+        s = object.__setattr__
+        V.choice("feed_rate['difficulty']", self.difficulty, tuple(DIFFICULTY))
+        s(self, "flow_range", V.number_pair("feed_rate['flow_range']", self.flow_range,
+                                            "(low, high) in kg/s with 0 < low < high",
+                                            lambda lo, hi: lo > 0))
+        try:
+            lo, hi = (float(v) for v in self.step_every)
+        except (TypeError, ValueError):
+            lo = hi = math.nan
+        if not (0 < lo <= hi < math.inf):
+            V.invalid("feed_rate['step_every']", self.step_every,
+                      "(low, high) in s with 0 < low <= high")
+        s(self, "step_every", (lo, hi))
+        for name in ("flow_scale", "flow_window", "horizon", "blockage_duration"):
+            s(self, name, V.number(f"feed_rate[{name!r}]", getattr(self, name),
+                                   "a finite number > 0", lambda v: v > 0))
+        table = DIFFICULTY[self.difficulty]
+        for name in ("lot_changes", "blockages", "tares"):
+            value = table[name] if getattr(self, name) is None else getattr(self, name)
+            s(self, name, V.integer(f"feed_rate[{name!r}]", value, "an integer >= 0",
+                                    lambda v: v >= 0))
+        for name in ("lot_size", "blockage_fraction", "refill_level"):
+            value = table[name] if getattr(self, name) is None else getattr(self, name)
+            s(self, name, V.number(f"feed_rate[{name!r}]", value, "a finite number in [0, 1]",
+                                   lambda v: 0 <= v <= 1))
+
+    @classmethod
+    def from_spec(cls, spec, difficulty=None) -> "FeedRateConfig":
+        if spec is None:
+            spec = {}
+        if isinstance(spec, cls):
+            return spec if difficulty is None else replace(spec, difficulty=difficulty)
+        if not isinstance(spec, dict):
+            V.invalid("feed_rate", spec, "None, a FeedRateConfig or a dict of its fields")
+        unknown = sorted(set(spec) - {f.name for f in fields(cls)})
+        if unknown:
+            V.invalid("feed_rate", spec, "a dict of FeedRateConfig fields (unknown: "
+                      + ", ".join(map(repr, unknown)) + ")")
+        spec = dict(spec)
+        if difficulty is not None:
+            spec.setdefault("difficulty", difficulty)
+        return cls(**spec)
+
+    def scale_config(self) -> ScaleConfig:
+        """The discharge scale of this difficulty (lag and noise of :data:`DIFFICULTY`)."""
+        t = DIFFICULTY[self.difficulty]
+        return ScaleConfig(time_constant=t["scale_tau"], noise_std=t["scale_noise"])
+
+    def check_flow(self, name, value) -> float:
+        lo, hi = self.flow_range
+        return V.number(name, value, f"a finite number in flow_range = [{lo:g}, {hi:g}] kg/s",
+                        lambda v: lo <= v <= hi)
+
+
+class FeedRateTask:
+    """One episode of the feed-rate task (see the module docstring for the hooks).
+
+    Schedules (reset option ``schedule``): ``"random"`` (default: a first setpoint
+    uniform in ``flow_range``, a new one every U(``step_every``) s), ``"step"``
+    (``setpoint`` then ``setpoint_step`` from ``setpoint_step_time``), ``"constant"``.
+    Reset option ``disturbances=False`` switches the events off for that episode.
+    """
+
+    def __init__(self, cfg, fr: FeedRateConfig, rng: np.random.Generator, options: dict):
+        self.cfg, self.fr = cfg, fr
+        self.rng = rng
+        dt = cfg.control_interval
+        self.k = 0
+        n_window = max(1, int(round(fr.flow_window / dt)))
+        self._window = deque(maxlen=n_window)
+        self.window_span = n_window * dt
+        self.schedule = options.get("schedule", options.get("setpoint_schedule", "random"))
+        V.choice("reset option schedule", self.schedule, ("constant", "step", "random"))
+        lo, hi = fr.flow_range
+        first = options.get("setpoint")
+        self.value = (float(rng.uniform(lo, hi)) if first is None
+                      else fr.check_flow("reset option setpoint", first))
+        self._changes = {}                   # step index -> new setpoint
+        if self.schedule == "step":
+            after = fr.check_flow("reset option setpoint_step",
+                                  options.get("setpoint_step", 0.5 * (lo + hi)))
+            t = V.number("reset option setpoint_step_time",
+                         options.get("setpoint_step_time", 0.5 * fr.horizon),
+                         "a finite number >= 0 (s)", lambda v: v >= 0)
+            self._changes[int(round(t / dt))] = after
+        elif self.schedule == "random":
+            t = 0.0
+            while True:
+                t += float(rng.uniform(*fr.step_every))
+                if t >= fr.horizon:
+                    break
+                self._changes[int(round(t / dt))] = float(rng.uniform(lo, hi))
+        self.events = {}                     # step index -> list of (kind, value)
+        if options.get("disturbances", True):
+            self._draw_events(rng, dt)
+        self.mass_flow = 0.0
+        self.lot = 0
+        self.nominal = None
+
+    def _add(self, k, kind, value=None):
+        self.events.setdefault(int(k), []).append((kind, value))
+
+    def _draw_events(self, rng, dt):
+        fr = self.fr
+        span = (0.15 * fr.horizon, 0.9 * fr.horizon)
+        for _ in range(fr.lot_changes):
+            sign = 1.0 if rng.random() < 0.5 else -1.0
+            self._add(round(rng.uniform(*span) / dt), "lot", 1.0 + sign * fr.lot_size)
+        for _ in range(fr.blockages):
+            k0 = round(rng.uniform(*span) / dt)
+            self._add(k0, "block", fr.blockage_fraction)
+            self._add(k0 + max(1, round(fr.blockage_duration / dt)), "unblock")
+        for _ in range(fr.tares):
+            self._add(round(rng.uniform(*span) / dt), "tare")
+
+    # ---------------------------------------------------------------- hooks
+    def start(self, env) -> None:
+        prm = env.sim.world.prm
+        self.nominal = {k: float(prm[k]) for k in (L.K_MU_PW, L.K_INLET_INTERVAL)}
+        self.nominal["restitution_pw"] = env.sim.scene.restitution_pw
+        self.particle_mass = env.sim.scene.particle_mass
+        self.supply = math.inf                   # kg/s the hopper can deliver (inf: unblocked)
+        self.friction_pw = self.nominal[L.K_MU_PW]
+        self.tared = False
+        self.refilled = 0
+
+    def before_step(self, env) -> None:
+        """Apply the events of this interval (in place on the running simulation)."""
+        self.tared = False
+        self.refilled = 0
+        sim = env.sim
+        if sim.scene.has_hopper and self.fr.refill_level > 0 and \
+                sim.hopper_level < self.fr.refill_level * sim.scene.reservoir_capacity:
+            self.refilled = env.refill_hopper()      # a top-up: a refill of the mass balance
+        prm = sim.world.prm
+        for kind, value in self.events.get(self.k, ()):
+            if kind == "lot":                # a new material lot: wall friction and bounce
+                self.lot += 1
+                self.friction_pw = self.nominal[L.K_MU_PW] * value
+                prm[L.K_MU_PW] = self.friction_pw
+                e = min(0.99, self.nominal["restitution_pw"] * (2.0 - value))
+                prm[L.K_ZETA_PW] = damping_ratio(e)
+            elif kind == "block" and sim.scene.has_hopper:   # a bridge in the hopper
+                self.supply = value * self.fr.flow_range[1]
+                prm[L.K_INLET_INTERVAL] = max(self.nominal[L.K_INLET_INTERVAL],
+                                              self.particle_mass / max(self.supply, 1e-12))
+            elif kind == "unblock" and sim.scene.has_hopper:
+                self.supply = math.inf
+                prm[L.K_INLET_INTERVAL] = self.nominal[L.K_INLET_INTERVAL]
+            elif kind == "tare" and env.scale is not None:
+                env.scale.tare()
+                self.tared = True
+
+    def reward(self, env, throughput, setpoint, cmd, span) -> tuple[float, dict]:
+        """-|Q_true - Q*| / Q_scale - effort_weight E - action_change_weight C, with Q_true
+        the mass discharged over the last ``flow_window`` s (from the discharge events;
+        before a whole window, over the time elapsed) and Q* the setpoint the agent saw."""
+        from .task import effort
+        self._window.append(throughput * span)
+        self.mass_flow = sum(self._window) / (len(self._window) * span)
+        tracking = -abs(self.mass_flow - setpoint) / self.fr.flow_scale
+        eff = -self.cfg.effort_weight * effort(cmd.amplitude, cmd.frequency, self.cfg)
+        change = -self.cfg.action_change_weight * cmd.action_change
+        terms = {"reward_tracking": tracking, "reward_effort": eff,
+                 "reward_action_change": change, "mass_flow": self.mass_flow,
+                 "lot": self.lot, "supply": self.supply, "tared": self.tared, "refilled": self.refilled,
+                 "friction_pw": self.friction_pw}
+        return tracking + eff + change, terms
+
+    def advance(self) -> None:
+        self.k += 1
+        if self.k in self._changes:
+            self.value = self._changes[self.k]
+
+    def scaled_value(self, cfg) -> float:
+        return self.value / self.fr.flow_scale
+
+    def privileged_entries(self) -> tuple[float, float]:
+        """(setpoint, true mass flow), both / Q_scale."""
+        return self.value / self.fr.flow_scale, self.mass_flow / self.fr.flow_scale
