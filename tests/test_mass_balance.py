@@ -29,12 +29,16 @@ THROUGHPUT = dict(SHORT_TROUGH, task="throughput",
 FEEDER = dict(scene="feeder", stiffness_scale=100.0, control_interval=0.02,
               scene_overrides=dict(n_particles=16, trough_length=0.06, fill_width=0.06,
                                    gate_height=0.021, gate_x=0.021, hopper_head=0.0))
+# the feed-rate task on that feeder: its own top-ups off (the test dumps), every event in 0.9 s
+FEED_RATE = dict(FEEDER, feed_rate=dict(refill_level=0.0, horizon=0.9, tares=2, lot_changes=1,
+                                        blockages=1, blockage_duration=0.2))
 # (env id, kwargs, label): small configs of every id; the open end is the scale case
 CASES = [("VibroConveyor-v0", SMALL, "periodic"), ("VibroConveyor-v0", OPEN, "open"),
          ("VibroConveyorThroughput-v0", THROUGHPUT, "recirculate"),
          ("VibroConveyor-v0", FEEDER, "hopper"),
-         ("VibroConveyorThroughput-v0", FEEDER, "hopper-throughput")]
-FED = ("hopper", "hopper-throughput")
+         ("VibroConveyorThroughput-v0", FEEDER, "hopper-throughput"),
+         ("VibroFeedRate-v0", FEED_RATE, "feed-rate")]
+FED = ("hopper", "hopper-throughput", "feed-rate")
 
 
 def dump_some(env, rng):
@@ -47,7 +51,8 @@ N_STEPS = 45
 
 
 def registered_ids():
-    return sorted(set(ENV_IDS) | {i for i in gym.registry if i.startswith("VibroConveyor")})
+    return sorted(set(ENV_IDS) | {i for i in gym.registry if i.startswith("VibroConveyor")
+                                  or i.startswith("VibroFeedRate")})
 
 
 def test_every_registered_env_id_has_a_mass_balance_case():
