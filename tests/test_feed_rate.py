@@ -74,6 +74,8 @@ def test_difficulty_table_sets_scale_and_events():
         gym.make(ID, difficulty="brutal")
     with pytest.raises(ValueError, match="difficulty"):
         gym.make("vibrogym:VibroConveyor-v0", difficulty="easy")
+    with pytest.raises(ValueError, match="right_end = 'open'"):
+        gym.make(ID, scene="periodic")
     with pytest.raises(ValueError, match="flow_range"):
         FeedRateConfig(flow_range=(0.1, 0.05))
 

@@ -46,11 +46,10 @@ class VibroConveyorEnv(gym.Env):
     vessel stay continuous) and holds them for one control interval while the
     DEM advances (``Simulation.set_drive`` + ``Simulation.step``).
 
-    Task ``"feed_rate"`` (``VibroFeedRate-v0``, default scene ``feeder``, default
-    ``obs_mode="sensors"``): track a mass-flow setpoint (kg/s) on the discharge scale,
-    under lot changes, gate blockages and tares; kwargs ``difficulty`` and ``feed_rate``;
-    its logic, observation entries and reward are in :mod:`vibrogym.env.feed_rate`
-    (docs/tasks.md).  Tasks (``task``): ``"setpoint"`` (``VibroConveyor-v0``) -- make the
+    Task ``"feed_rate"`` (``VibroFeedRate-v0``; scene ``feeder``, ``obs_mode="sensors"``,
+    kwargs ``difficulty``, ``feed_rate``): a mass-flow setpoint under lot changes,
+    blockages and tares, in :mod:`vibrogym.env.feed_rate` (docs/tasks.md).
+    Tasks (``task``): ``"setpoint"`` (``VibroConveyor-v0``) -- make the
     conveying velocity track a setpoint with little drive effort, default on
     the shipped ``periodic`` bed (40 paper particles, a 10-diameter periodic
     trough segment, steady state without end effects); ``"throughput"``
@@ -255,8 +254,8 @@ class VibroConveyorEnv(gym.Env):
     its open end (no recirculation).
 
     Reset options: the physical parameters above, ``setpoint``, ``schedule``
-    (or ``setpoint_schedule``), ``setpoint_step``, ``setpoint_step_time`` and
-    ``pile_index``; they apply to that episode only.  Unknown or invalid
+    (or ``setpoint_schedule``), ``setpoint_step``, ``setpoint_step_time``,
+    ``pile_index`` and (feed_rate) ``disturbances``; they apply to that episode only.  Unknown or invalid
     keywords and options raise ``ValueError`` naming them.
 
     ## Info

@@ -291,6 +291,9 @@ def base_scene(scene, task: str) -> Scene:
             V.invalid("scene", sc.name, "a trough with ends for task='throughput' (right_end "
                  "'open', 'wall' or 'recirculate'; it is run as 'recirculate'), not periodic")
         sc = sc.replace(right_end="recirculate")
+    if task == "feed_rate" and sc.right_end != "open":
+        V.invalid("scene", sc.name, "a scene with right_end = 'open' for task='feed_rate' "
+                  "(the mass flow is what leaves over the open end, e.g. scene='feeder')")
     return sc
 
 
