@@ -70,6 +70,8 @@ def test_difficulty_table_sets_scale_and_events():
         assert u.scale_config.time_constant == row["scale_tau"]
         assert u.scale_config.noise_std == row["scale_noise"]
         assert u.cfg.feed_rate.lot_changes == row["lot_changes"]
+    hard = gym.make(ID, difficulty="hard", scale=dict(noise_std=0.0)).unwrapped.scale_config
+    assert (hard.time_constant, hard.noise_std) == (0.2, 0.0)
     with pytest.raises(ValueError, match="difficulty"):
         gym.make(ID, difficulty="brutal")
     with pytest.raises(ValueError, match="difficulty"):

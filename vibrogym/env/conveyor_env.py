@@ -326,8 +326,8 @@ class VibroConveyorEnv(gym.Env):
         self._explicit = tuple(scene_overrides or ())      # fields the preset must not touch
         self.scene = core.episode_scene(nominal, self.params, self.fidelity, self._explicit)
         self.randomize = core.check_randomize(randomize, self.scene)
-        if scale is None and self.cfg.task == "feed_rate":   # the difficulty's scale
-            scale = self.cfg.feed_rate.scale_config()
+        if self.cfg.task == "feed_rate":     # the difficulty's scale (a dict changes it)
+            scale = self.cfg.feed_rate.scale_config(scale)
         self.scale_config = core.resolve_scale(scale, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:

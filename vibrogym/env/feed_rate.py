@@ -45,6 +45,7 @@ from .. import validation as V
 from ..contact_params import damping_ratio
 from ..dem import layout as L
 from ..plant import ScaleConfig
+from .task import effort
 
 __all__ = ["FeedRateConfig", "FeedRateTask", "DIFFICULTY", "FLOW_RANGE"]
 
@@ -130,10 +131,20 @@ class FeedRateConfig:
             spec.setdefault("difficulty", difficulty)
         return cls(**spec)
 
-    def scale_config(self) -> ScaleConfig:
-        """The discharge scale of this difficulty (lag and noise of :data:`DIFFICULTY`)."""
+    def scale_config(self, scale=None):
+        """The env's ``scale`` argument for this difficulty: None -> the level's scale
+        (lag and noise of :data:`DIFFICULTY`); a dict -> the level's scale with those
+        fields changed; anything else (False, a ScaleConfig) as given."""
         t = DIFFICULTY[self.difficulty]
-        return ScaleConfig(time_constant=t["scale_tau"], noise_std=t["scale_noise"])
+        level = ScaleConfig(time_constant=t["scale_tau"], noise_std=t["scale_noise"])
+        if scale is None:
+            return level
+        if isinstance(scale, dict):
+            try:
+                return replace(level, **scale)
+            except TypeError as exc:
+                raise ValueError(f"scale = {scale!r} is invalid: {exc}") from None
+        return scale
 
     def check_flow(self, name, value) -> float:
         lo, hi = self.flow_range
@@ -244,7 +255,6 @@ class FeedRateTask:
         """-|Q_true - Q*| / Q_scale - effort_weight E - action_change_weight C, with Q_true
         the mass discharged over the last ``flow_window`` s (from the discharge events;
         before a whole window, over the time elapsed) and Q* the setpoint the agent saw."""
-        from .task import effort
         self._window.append(throughput * span)
         self.mass_flow = sum(self._window) / (len(self._window) * span)
         tracking = -abs(self.mass_flow - setpoint) / self.fr.flow_scale
