@@ -15,13 +15,13 @@ Tiny soft scenes (16 particles, stiffness / 100) keep it cheap.
 import importlib.util
 import math
 import re
-import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import vibrogym as vg
+from conftest import checker_warnings
 from vibrogym.dem import layout as L
 from vibrogym.env.conveyor_env import VibroConveyorEnv
 from vibrogym.env.piles import PILES
@@ -160,19 +160,8 @@ def test_sensor_obs_names_and_size_match_the_docstring_table(task):
 @pytest.mark.parametrize("kwargs", [FEEDER, SMALL], ids=["feeder", "periodic"])
 @pytest.mark.parametrize("mode", ["privileged", "sensors"])
 def test_env_checkers_pass_in_both_modes(kwargs, mode):
-    from gymnasium.utils.env_checker import check_env
     env = gym.make("VibroConveyor-v0", obs_mode=mode, render_mode="rgb_array", **kwargs)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        warnings.simplefilter("ignore", vg.PileNotSettledWarning)   # physics, not the API
-        check_env(env.unwrapped)
-        try:
-            from stable_baselines3.common.env_checker import check_env as sb3_check
-        except ImportError:
-            sb3_check = None
-        if sb3_check is not None:
-            sb3_check(env)
-    assert [str(w.message) for w in caught] == []
+    assert checker_warnings(env) == []
 
 
 def test_sensor_obs_is_deterministic_per_seed_and_noisy_across_seeds():

@@ -18,13 +18,13 @@
 Soft scenes (stiffness / 100) keep it cheap.
 """
 import math
-import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import vibrogym as vg
+from conftest import checker_warnings
 from vibrogym.drive_rules import amplitude_cap, limit_amplitude, oscillator_response
 from vibrogym.env import task as core
 from vibrogym.env.conveyor_env import VibroConveyorEnv
@@ -93,19 +93,8 @@ def test_resonant_action_map_and_info():
 
 @pytest.mark.parametrize("mode", ["privileged", "sensors"])
 def test_resonant_scene_passes_the_env_checkers(mode):
-    from gymnasium.utils.env_checker import check_env
     env = make(scene="resonant", obs_mode=mode, render_mode="rgb_array")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        warnings.simplefilter("ignore", vg.PileNotSettledWarning)   # physics, not the API
-        check_env(env.unwrapped)
-        try:
-            from stable_baselines3.common.env_checker import check_env as sb3_check
-        except ImportError:
-            sb3_check = None
-        if sb3_check is not None:
-            sb3_check(env)
-    assert [str(w.message) for w in caught] == []
+    assert checker_warnings(env) == []
     assert env.observation_space.shape == ((11,) if mode == "privileged" else (35,))
 
 

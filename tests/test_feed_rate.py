@@ -1,12 +1,12 @@
 """VibroFeedRate-v0 (vibrogym.env.feed_rate): API, events, vector env, determinism, mass
 balance, and the reference PI against a constant drive, on a tiny soft feeder."""
-import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
-import vibrogym as vg
+import vibrogym  # noqa: F401  (registers the ids)
+from conftest import checker_warnings
 from vibrogym.dem import layout as L
 from vibrogym.env.feed_rate import DIFFICULTY, FeedRateConfig
 from agents.feed_rate_pi import FeedRatePI
@@ -48,19 +48,8 @@ def test_registration_and_spaces():
 
 
 def test_env_checkers():
-    from gymnasium.utils.env_checker import check_env
     env = make()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        warnings.simplefilter("ignore", vg.PileNotSettledWarning)
-        check_env(env.unwrapped)
-        try:
-            from stable_baselines3.common.env_checker import check_env as sb3_check
-        except ImportError:
-            sb3_check = None
-        if sb3_check is not None:
-            sb3_check(env)
-    assert [str(w.message) for w in caught] == []
+    assert checker_warnings(env) == []
 
 
 def test_difficulty_table_sets_scale_and_events():
