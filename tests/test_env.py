@@ -218,7 +218,9 @@ def test_bad_reset_options_raise_value_error_naming_them():
     with pytest.raises(ValueError, match="schedule"):
         env.reset(options={"schedule": "sine"})
     with pytest.raises(ValueError, match="pile_index"):
-        env.reset(options={"pile_index": 99})
+        env.reset(options={"pile_index": -1})
+    with pytest.raises(ValueError, match="pile_index"):
+        env.reset(options={"pile_index": 2.5})
 
 
 def test_throughput_task_rejects_a_periodic_scene():
@@ -386,3 +388,27 @@ def test_action_rate_limit_and_action_change_cost():
     plain = make()
     plain.reset(seed=0)
     assert plain.step(np.array([1.0, 1.0], dtype=np.float32))[4]["reward_action_change"] == 0.0
+
+
+def test_plant_split_draws_disjoint_shapes_and_rejects_unknown_splits():
+    """train / test_interp / test_extrap give the shapes of their table; a pile index >= 100
+    (evaluation piles) is accepted; an unknown split is a ValueError naming plant_split."""
+    from vibrogym.env.plant_split import SPLITS
+    with pytest.raises(ValueError, match="plant_split"):
+        make(plant_split="validation")
+    seen = {}
+    for split in ("train", "test_interp", "test_extrap"):
+        env = make(plant_split=split, n_particles=12)
+        shapes, frictions, angles = set(), [], []
+        for seed in range(4):
+            _, info = env.reset(seed=seed, options={"pile_index": 100 + seed % 2})
+            shapes.add(info["flat_ratio"])
+            frictions.append(info["friction_pw"])
+            angles.append(info["trough_angle_deg"])
+        seen[split] = shapes
+        assert shapes <= set(SPLITS[split]["flat_ratio"])
+        if split == "test_extrap":
+            assert set(frictions) == {0.35} and set(np.abs(angles)) == {3.0}
+        else:
+            assert all(0.2 <= f <= 0.3 for f in frictions) and all(abs(a) <= 2 for a in angles)
+    assert not (seen["train"] & seen["test_interp"]) and not (seen["train"] & seen["test_extrap"])

@@ -13,16 +13,19 @@ from .. import validation as V
 from ..drive_rules import (DEFAULT_AMPLITUDE_RANGE, DEFAULT_FREQUENCY_RANGE, check_angle_deg,
                            check_limits, retune_ramp_time)
 
-__all__ = ["EnvConfig", "TASKS", "OBS_MODES", "SCHEDULES", "PHYSICAL_PARAMS", "TASK_SCENES"]
+__all__ = ["EnvConfig", "TASKS", "OBS_MODES", "SCHEDULES", "PHYSICAL_PARAMS", "TASK_SCENES", "PLANT_SPLIT_NAMES", "task_scene"]
 
-TASKS = ("setpoint", "throughput", "feed_rate")
+from .plugins import TASK_PLUGINS, plugin_config
+
+TASKS = ("setpoint", "throughput") + tuple(TASK_PLUGINS)
 OBS_MODES = ("privileged", "sensors")     # pile statistics | what a plant measures
 SCHEDULES = ("constant", "step", "random")
 # physical parameters settable as env kwargs, per episode in reset(options) and in `randomize`
 PHYSICAL_PARAMS = ("flat_ratio", "friction_pp", "friction_pw", "restitution_pp",
                    "restitution_pw", "n_particles", "trough_angle_deg")
 # each task's default scene (a name in envs/)
-TASK_SCENES = {"setpoint": "periodic", "throughput": "recirculating", "feed_rate": "feeder"}
+TASK_SCENES = {"setpoint": "periodic", "throughput": "recirculating"}   # + each plugin's DEFAULT_SCENE
+PLANT_SPLIT_NAMES = ("train", "test_interp", "test_extrap")
 
 
 @dataclass(frozen=True)
@@ -48,23 +51,38 @@ class EnvConfig:
     effort_weight: float = 0.1
     action_rate_limit: float | None = None      # max change of each action entry per step
     action_change_weight: float = 0.0           # reward weight of the action-change cost
-    obs_mode: str | None = None                 # "privileged" | "sensors"; None = "sensors"
-                                                # for task "feed_rate", else "privileged"
-    difficulty: str | None = None               # feed_rate only: "easy" | "medium" | "hard"
-    feed_rate: object = None                    # feed_rate only: dict of FeedRateConfig fields
+    obs_mode: str | None = None                 # "privileged" | "sensors"; None = the plugin
+                                                # task's DEFAULT_OBS_MODE, else "privileged"
+    difficulty: str | None = None               # plugin tasks only: "easy" | "medium" | "hard"
+    plant_split: str | None = None              # None (the nominal plant) | "train" |
+                                                # "test_interp" | "test_extrap" (plant_split.py)
+    task_options: object = None                 # plugin tasks only: dict of the task's options
+    feed_rate: object = None                    # feed_rate only: the same as task_options
 
     def __post_init__(self):
         s = object.__setattr__
         V.choice("task", self.task, TASKS)
+        V.choice("plant_split", self.plant_split, (None,) + PLANT_SPLIT_NAMES)
+        if self.task in TASK_PLUGINS:       # the task's own options (vibrogym.env.plugins)
+            options_class = plugin_config(self.task)
+            if self.obs_mode is None:
+                s(self, "obs_mode", options_class.DEFAULT_OBS_MODE)
+            spec = self.task_options
+            if self.task == "feed_rate" and self.feed_rate is not None:
+                if spec is not None:
+                    V.invalid("feed_rate", self.feed_rate, "None when task_options is given "
+                              "(feed_rate is another name of task_options)")
+                spec = self.feed_rate
+            s(self, "task_options", options_class.from_spec(spec, self.difficulty))
+            s(self, "difficulty", self.task_options.difficulty)
+            if self.task == "feed_rate":
+                s(self, "feed_rate", self.task_options)
+        elif (self.difficulty, self.task_options, self.feed_rate) != (None, None, None):
+            V.invalid("difficulty / task_options", (self.difficulty, self.task_options),
+                      "None for task = " + repr(self.task) + " (tasks with options: "
+                      + ", ".join(TASK_PLUGINS) + ")")
         if self.obs_mode is None:
-            s(self, "obs_mode", "sensors" if self.task == "feed_rate" else "privileged")
-        if self.task == "feed_rate":        # the task's own options (vibrogym.env.feed_rate)
-            from .feed_rate import FeedRateConfig
-            s(self, "feed_rate", FeedRateConfig.from_spec(self.feed_rate, self.difficulty))
-            s(self, "difficulty", self.feed_rate.difficulty)
-        elif self.difficulty is not None or self.feed_rate is not None:
-            V.invalid("difficulty / feed_rate", (self.difficulty, self.feed_rate),
-                      "None unless task = 'feed_rate'")
+            s(self, "obs_mode", "privileged")
         V.choice("obs_mode", self.obs_mode, OBS_MODES)
         s(self, "control_interval", V.number("control_interval", self.control_interval,
                                             "a finite number > 0 (s)", lambda v: v > 0))
@@ -124,3 +142,10 @@ class EnvConfig:
     @classmethod
     def field_names(cls) -> tuple:
         return tuple(f.name for f in fields(cls))
+
+
+def task_scene(task: str) -> str:
+    """The default scene (a name in ``envs/``) of ``task``."""
+    if task in TASK_PLUGINS:
+        return plugin_config(task).DEFAULT_SCENE
+    return TASK_SCENES[task]

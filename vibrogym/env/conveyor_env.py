@@ -22,6 +22,8 @@ from . import task as core
 from .config import PHYSICAL_PARAMS, EnvConfig
 from ..plant.sensors import SensorSuite
 from .piles import PILES, donor_scene
+from .plant_split import draw_plant
+from .plugins import TASK_PLUGINS, plugin_config
 from .render import FrameRenderer
 from .sensor_obs import SensorObserver, sensor_obs_names
 
@@ -326,8 +328,8 @@ class VibroConveyorEnv(gym.Env):
         self._explicit = tuple(scene_overrides or ())      # fields the preset must not touch
         self.scene = core.episode_scene(nominal, self.params, self.fidelity, self._explicit)
         self.randomize = core.check_randomize(randomize, self.scene)
-        if self.cfg.task == "feed_rate":     # the difficulty's scale (a dict changes it)
-            scale = self.cfg.feed_rate.scale_config(scale)
+        if self.cfg.task in TASK_PLUGINS:    # the difficulty's scale (a dict changes it)
+            scale = self.cfg.task_options.scale_config(scale)
         self.scale_config = core.resolve_scale(scale, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:
@@ -345,7 +347,7 @@ class VibroConveyorEnv(gym.Env):
                 V.invalid("sensors", sensors, "None with obs_mode='privileged' (the sensor "
                           "suite is observed only with obs_mode='sensors')")
             self.sensor_suite = None
-            self.obs_names = core.OBS_NAMES[self.cfg.task]
+            self.obs_names = core.privileged_names(self.cfg.task)
         self.observation_space = spaces.Box(core.OBS_LOW, core.OBS_HIGH, (len(self.obs_names),),
                                             np.float32)
         self.render_mode = render_mode
@@ -364,26 +366,35 @@ class VibroConveyorEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         options = {} if options is None else dict(options)
-        unknown = sorted(set(options) - set(_RESET_OPTIONS))
+        allowed = _RESET_OPTIONS + (plugin_config(self.cfg.task).RESET_OPTIONS
+                                    if self.cfg.task in TASK_PLUGINS else ())
+        unknown = sorted(set(options) - set(allowed))
         if unknown:
             raise ValueError("unknown reset option(s) " + ", ".join(map(repr, unknown))
-                             + "; allowed: " + ", ".join(_RESET_OPTIONS))
+                             + "; allowed: " + ", ".join(allowed))
         params = dict(self.params)
+        if self.cfg.plant_split is not None:     # a plant of the split (own rng stream)
+            params.update(draw_plant(self.cfg.plant_split, self.scene.trough_angle_deg,
+                                     self.np_random.spawn(1)[0], self.cfg.task_options))
         params.update(core.draw_randomized(self.randomize, self.np_random))
         params.update({k: options[k] for k in PHYSICAL_PARAMS if k in options})
         try:
             scene = core.episode_scene(self._nominal, params, self.fidelity, self._explicit)
         except ValueError as exc:
             raise ValueError(f"reset options / randomize: {exc}") from None
-        if "pile_index" in options:
+        if "pile_index" in options:      # any pile; draws use the first pile_cache_size
             k = options["pile_index"]
-            V.integer("reset option pile_index", k, f"an integer in [0, {self.pile_cache_size})",
-                      lambda v: 0 <= v < self.pile_cache_size)
+            V.integer("reset option pile_index", k, "an integer >= 0 (drawn piles are "
+                      f"0 .. {self.pile_cache_size - 1}; evaluation uses >= 100)",
+                      lambda v: v >= 0)
         else:
             k = int(self.np_random.integers(self.pile_cache_size))
         self.task = core.make_task(self.cfg, self.np_random, options)
-        pile = PILES.get(scene, int(k), donor=donor_scene(scene, self.scene),
-                              relax=self.cfg.task in ("throughput", "feed_rate"))
+        relax = self.cfg.task == "throughput" or self.cfg.task in TASK_PLUGINS
+        if self.cfg.plant_split is not None:     # the shape's pile at nominal friction/incline
+            pile = PILES.get(donor_scene(scene, self.scene), int(k), relax=relax)
+        else:
+            pile = PILES.get(scene, int(k), donor=donor_scene(scene, self.scene), relax=relax)
         sim = Simulation(scene, seed=int(k), settle=False)
         pile.place_into(sim)
         if scene.is_resonant:    # the tray at rest, undriven; a new stroke limiter
@@ -401,7 +412,7 @@ class VibroConveyorEnv(gym.Env):
         self._n_steps = max(1, int(round(self.cfg.control_interval / sim.dt)))
         self._mass_out = 0.0
         self._elapsed = 0.0
-        if hasattr(self.task, "start"):          # task hooks: vibrogym.env.feed_rate
+        if hasattr(self.task, "start"):          # task hooks: vibrogym.env.plugins
             self.task.start(self)
         if self.sensor_suite is not None:
             self.observer = SensorObserver(self.sensor_suite, self.cfg, self.scene,
@@ -477,7 +488,10 @@ class VibroConveyorEnv(gym.Env):
                 **terms, **core.plant_info(self.ledger, sim, self.scale)}
         if setpoint is not None:
             info["setpoint"] = setpoint
-        return obs, rew, n_active == 0 and sim.hopper_level == 0, False, info
+        terminated = n_active == 0 and sim.hopper_level == 0
+        if getattr(self.task, "terminated", False):     # a plugin task's own end (e.g. striking)
+            terminated = True
+        return obs, rew, terminated, False, info
 
     @staticmethod
     def _clip(obs) -> np.ndarray:

@@ -87,6 +87,13 @@ class FeedRateConfig:
     refill_level: float = 0.5            # top the hopper up to capacity when its level falls
                                          # below this fraction of it (0 = never)
 
+    # plugin attributes (vibrogym.env.plugins)
+    DEFAULT_SCENE = "feeder"
+    DEFAULT_OBS_MODE = "sensors"
+    RESET_OPTIONS = ("disturbances",)
+    PRIVILEGED_NAMES = ("setpoint", "mass_flow")
+    SENSOR_NAMES = ("setpoint",)
+
     def __post_init__(self):
         s = object.__setattr__
         V.choice("feed_rate['difficulty']", self.difficulty, tuple(DIFFICULTY))
@@ -145,6 +152,16 @@ class FeedRateConfig:
             except TypeError as exc:
                 raise ValueError(f"scale = {scale!r} is invalid: {exc}") from None
         return scale
+
+    def check_scene(self, scene) -> None:
+        """The mass flow is what leaves over an open right end."""
+        if scene.right_end != "open":
+            V.invalid("scene", scene.name, "a scene with right_end = 'open' for task='feed_rate' "
+                      "(the mass flow is what leaves over the open end, e.g. scene='feeder')")
+
+    def plant_params(self, split, rng) -> dict:
+        """No task-specific plant parameters beyond the shared split (plant_split.py)."""
+        return {}
 
     def check_flow(self, name, value) -> float:
         lo, hi = self.flow_range
@@ -274,6 +291,13 @@ class FeedRateTask:
     def scaled_value(self, cfg) -> float:
         return self.value / self.fr.flow_scale
 
+    def sensor_entries(self, cfg) -> list:
+        """The sensor observation's task entry: the setpoint / Q_scale."""
+        return [self.scaled_value(cfg)]
+
     def privileged_entries(self) -> tuple[float, float]:
         """(setpoint, true mass flow), both / Q_scale."""
         return self.value / self.fr.flow_scale, self.mass_flow / self.fr.flow_scale
+
+
+FeedRateConfig.TASK_CLASS = FeedRateTask

@@ -24,6 +24,8 @@ from ..plant.sensors import (RESONANT_SENSOR_NAMES, SENSOR_NAMES, Sensor, Sensor
                              drive_power, height_profile, laser_height, power_scale,
                              surface_velocity, tray_amplitude, tray_phase)
 
+from .plugins import TASK_PLUGINS, plugin_config
+
 __all__ = ["sensor_obs_names", "SensorObserver"]
 
 
@@ -41,7 +43,9 @@ def sensor_obs_names(task: str, suite: SensorSuite, resonant: bool = False) -> t
     names += ["surface_velocity", "amplitude", "frequency", "hopper_level"]
     if resonant:
         names += list(RESONANT_SENSOR_NAMES)
-    if task in ("setpoint", "feed_rate"):
+    if task in TASK_PLUGINS:
+        names += list(plugin_config(task).SENSOR_NAMES)
+    elif task == "setpoint":
         names.append("setpoint")
     names += [f"valid_{s}" for s in instruments(resonant)]
     return tuple(names)
@@ -125,7 +129,9 @@ class SensorObserver:
                   r["hopper_level"] / capacity if capacity else 0.0]]
         if self.resonant:
             parts.append([r["tray_phase"] / np.pi, r["drive_power"] / self.power_scale])
-        if task is not None:
+        if hasattr(task, "sensor_entries"):      # a plugin task's entries
+            parts.append(list(task.sensor_entries(cfg)))
+        elif task is not None:
             parts.append([task.scaled_value(cfg)])
         parts.append([1.0 if valid[n] else 0.0 for n in self.names])
         return np.concatenate([np.asarray(p, dtype=np.float64) for p in parts])

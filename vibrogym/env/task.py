@@ -38,7 +38,8 @@ from ..scene import Scene, load_scene
 from ..measurement import PositionSnapshot, conveying_velocity
 from ..plant import DischargeScale, MassLedger, ScaleConfig
 from ..simulation import Simulation
-from .config import PHYSICAL_PARAMS, SCHEDULES, TASK_SCENES, EnvConfig
+from .config import PHYSICAL_PARAMS, SCHEDULES, EnvConfig, task_scene
+from .plugins import TASK_PLUGINS, plugin_config
 
 OBS_LOW, OBS_HIGH = -10.0, 10.0      # observation box; entries are scaled to about [-1, 1]
 OBS_NAMES = {
@@ -48,10 +49,17 @@ OBS_NAMES = {
     "throughput": ("conveying_velocity", "throughput", "mean_throughput", "centroid_x",
                    "centroid_y", "spread_x", "height", "in_flight", "rms_speed",
                    "amplitude", "frequency"),
-    "feed_rate": ("conveying_velocity", "setpoint", "mass_flow", "centroid_x",
-                  "centroid_y", "spread_x", "height", "in_flight", "rms_speed",
-                  "amplitude", "frequency"),
 }
+
+
+def privileged_names(task: str) -> tuple:
+    """Names of the privileged observation's 11 entries for ``task`` (a plugin task names
+    entries 1 and 2 itself: ``PRIVILEGED_NAMES``)."""
+    if task in TASK_PLUGINS:
+        second, third = plugin_config(task).PRIVILEGED_NAMES
+        base = OBS_NAMES["setpoint"]
+        return (base[0], second, third) + base[3:]
+    return OBS_NAMES[task]
 OBS_SIZE = 11
 
 
@@ -173,11 +181,10 @@ class SetpointTask:
 def make_task(cfg: EnvConfig, rng: np.random.Generator, options: dict) -> SetpointTask | None:
     """The episode's task state (None for the throughput task); options override cfg.
 
-    Task ``"feed_rate"``: a :class:`vibrogym.env.feed_rate.FeedRateTask` (its own rng
-    stream, spawned from ``rng``), whose hooks the env calls (see that module)."""
-    if cfg.task == "feed_rate":
-        from .feed_rate import FeedRateTask
-        return FeedRateTask(cfg, cfg.feed_rate, rng.spawn(1)[0], options)
+    A plugin task (:mod:`vibrogym.env.plugins`, e.g. ``"feed_rate"``): its ``TASK_CLASS``
+    (its own rng stream, spawned from ``rng``), whose hooks the env calls."""
+    if cfg.task in TASK_PLUGINS:
+        return type(cfg.task_options).TASK_CLASS(cfg, cfg.task_options, rng.spawn(1)[0], options)
     if cfg.task != "setpoint":
         return None
     sched = options.get("schedule", options.get("setpoint_schedule", cfg.setpoint_schedule))
@@ -279,7 +286,7 @@ def reward(cfg: EnvConfig, scales: ObsScales, v_m: float, throughput: float,
 def base_scene(scene, task: str) -> Scene:
     """The env's nominal scene from a name, path, Scene or None (the task's default)."""
     if scene is None:
-        sc = load_scene(TASK_SCENES[task])
+        sc = load_scene(task_scene(task))
     elif isinstance(scene, Scene):
         sc = scene
     elif isinstance(scene, str):
@@ -291,9 +298,8 @@ def base_scene(scene, task: str) -> Scene:
             V.invalid("scene", sc.name, "a trough with ends for task='throughput' (right_end "
                  "'open', 'wall' or 'recirculate'; it is run as 'recirculate'), not periodic")
         sc = sc.replace(right_end="recirculate")
-    if task == "feed_rate" and sc.right_end != "open":
-        V.invalid("scene", sc.name, "a scene with right_end = 'open' for task='feed_rate' "
-                  "(the mass flow is what leaves over the open end, e.g. scene='feeder')")
+    if task in TASK_PLUGINS:
+        plugin_config(task)().check_scene(sc)
     return sc
 
 

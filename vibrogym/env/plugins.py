@@ -1,0 +1,47 @@
+"""Task plugins of the conveyor envs: where a task with its own module plugs into the shell.
+
+This module owns the table :data:`TASK_PLUGINS` (task name -> ``"module:ConfigClass"``)
+and :func:`plugin_config`, which imports a plugin's options class on first use.  A
+plugin task (``VibroFeedRate-v0``'s ``"feed_rate"`` in :mod:`vibrogym.env.feed_rate`, and
+the tasks of issue 15 beside it) is the generic single / vector env shell plus:
+
+* an **options class** (frozen dataclass; the env kwarg ``task_options`` -- a dict of its
+  fields -- and ``difficulty`` build it through ``from_spec(spec, difficulty)``; it has a
+  ``difficulty`` field) with the class attributes
+
+  - ``TASK_CLASS``: the per-episode task object, built as
+    ``TASK_CLASS(env_config, options, rng, reset_options)``;
+  - ``DEFAULT_SCENE`` (a name in ``envs/``) and ``DEFAULT_OBS_MODE``;
+  - ``RESET_OPTIONS``: the task's own reset-option names (tuple);
+  - ``PRIVILEGED_NAMES``: names of entries 1 and 2 of the privileged observation;
+  - ``SENSOR_NAMES``: names of the task's entries of the sensor observation (after the
+    instruments, before the validity flags), e.g. ``("setpoint",)``;
+
+  and the methods ``scale_config(scale)`` (the env's ``scale`` argument at this
+  difficulty), ``check_scene(scene)`` (raise ``ValueError`` for a scene the task cannot
+  run) and ``plant_params(split, rng)`` (task-specific scene fields of a plant drawn for
+  ``plant_split``, see :mod:`vibrogym.env.plant_split`; ``{}`` when none);
+* a **task object** with the hooks of :mod:`vibrogym.env.feed_rate` (``start``,
+  ``before_step``, ``reward``, ``advance``, ``value``, ``privileged_entries``) and
+  ``sensor_entries(cfg)`` (the values of ``SENSOR_NAMES``, scaled to about [-1, 1]); it may
+  end the episode with ``terminated`` (bool attribute, read after ``reward``).
+"""
+from __future__ import annotations
+
+from importlib import import_module
+
+__all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin"]
+
+TASK_PLUGINS = {
+    "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
+}
+
+
+def is_plugin(task: str) -> bool:
+    return task in TASK_PLUGINS
+
+
+def plugin_config(task: str):
+    """The options class of plugin task ``task`` (imported on first use)."""
+    module, name = TASK_PLUGINS[task].split(":")
+    return getattr(import_module(module), name)
