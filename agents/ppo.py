@@ -5,6 +5,12 @@
     python agents/ppo.py train --seeds 0,1,2,3 --workers 2 --out runs/ppo   # one job per seed
     python agents/ppo.py train --seeds 0:15 --address tcp://scheduler:8786 --out runs/ppo
 
+The general training program (PPO, SAC, TQC, RecurrentPPO, frame stacking, plant
+splits, resumable checkpoints, learning curves) is ``agents/train.py``; this one stays
+for the committed ``agents/models/ppo_*`` models and their commands.  Of the rl-zoo3
+keys of the YAML it uses ``policy`` and ``normalize``; ``n_timesteps``, ``n_envs`` and
+``env_kwargs`` are this program's flags instead.
+
 Every field of :class:`PPOArgs` is a CLI flag.  Training runs on
 ``gymnasium.make_vec(env_id, num_envs, autoreset_mode="same_step")`` through
 :class:`vibrogym.env.sb3_adapter.SB3VecEnv` (one batched DEM call per step for all
@@ -124,6 +130,8 @@ def train(args: PPOArgs) -> dict:
 
     torch.set_num_threads(1)
     hp = load_hyperparams(args.hyperparams, args.env_id)
+    for zoo_key in ("n_timesteps", "n_envs", "env_kwargs", "frame_stack"):
+        hp.pop(zoo_key, None)       # rl-zoo3 keys of the file: this program's flags set them
     norm = hp.pop("normalize", None)
     policy = hp.pop("policy", "MlpPolicy")
     out = Path(args.out)

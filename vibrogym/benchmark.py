@@ -22,6 +22,10 @@ contract"; ``vibrogym evaluate`` is its CLI):
   the random policy under this protocol on the env's default configuration (no
   ``env_kwargs``), from which the score is
   ``100 (J - J_random) / (J_ref - J_random)``.
+* Drive quality of every policy on every task (:func:`action_metrics`, fields
+  ``action_tv`` / ``at_bounds`` of :class:`EvaluationResult`): the action's total
+  variation per episode and the share of intervals at the action bounds, from the env's
+  Box action space, so bang-bang policies are visible.
 * :func:`random_policy`, :func:`constant_policy` -- the policies behind J_random and the
   best constant policy.
 * Statistics over scores (:func:`iqm`, :func:`bootstrap_ci`) are in
@@ -44,10 +48,11 @@ from .validation import choice, integer, invalid, is_real_number
 __all__ = ["evaluate", "EvaluationResult", "evaluation_seeds", "score", "random_policy",
            "constant_policy", "RandomPolicy", "ConstantPolicy", "register_metrics", "METRICS",
            "REFERENCES", "RESET_OPTIONS", "DIFFICULTIES", "PLANT_SPLITS", "EVAL_SEED_BASE",
-           "iqm", "bootstrap_ci"]
+           "iqm", "bootstrap_ci", "action_metrics", "AT_BOUNDS_TOLERANCE"]
 
 DIFFICULTIES = ("easy", "medium", "hard")
 PLANT_SPLITS = ("train", "test_interp", "test_extrap")
+AT_BOUNDS_TOLERANCE = 0.01      # share of the action range: "at a bound" (tanh-squashed too)
 EVAL_SEED_BASE = 10_000          # training seeds are 0 .. EVAL_SEED_BASE - 1 by convention
 SEEDS_PER_EVAL = 1000            # episodes of one evaluation seed: k < 1000
 
@@ -156,6 +161,25 @@ def drive_metrics(episode: Episode, low: float = -1.0, high: float = 1.0) -> dic
             "share_at_bounds": float(at.mean()) if episode.steps else float("nan")}
 
 
+def action_metrics(episode: Episode, low, high, tolerance: float = AT_BOUNDS_TOLERANCE) -> dict:
+    """Drive quality of one episode on a Box action space [low, high] (arrays or numbers).
+
+    ``action_tv``: the total variation of the applied action, sum over steps of the L1
+    norm of its change, each entry clipped to its bounds and scaled to [-1, 1] (so 2 =
+    one entry swinging from bound to bound once); ``at_bounds``: the share of intervals
+    with at least one entry within ``tolerance`` x (high - low) of a bound (1 % by default,
+    so a tanh-squashed policy at 0.99 counts as saturated).
+    """
+    u = np.asarray(episode.actions, dtype=float).reshape(episode.steps, -1)
+    lo = np.broadcast_to(np.asarray(low, dtype=float).ravel(), u.shape[1:])
+    hi = np.broadcast_to(np.asarray(high, dtype=float).ravel(), u.shape[1:])
+    span = np.where(hi > lo, hi - lo, 1.0)
+    z = 2.0 * (np.clip(u, lo, hi) - lo) / span - 1.0
+    tv = float(np.abs(np.diff(z, axis=0)).sum()) if episode.steps > 1 else 0.0
+    at = np.any((z <= -1.0 + 2 * tolerance) | (z >= 1.0 - 2 * tolerance), axis=1)
+    return {"action_tv": tv, "at_bounds": float(at.mean()) if episode.steps else float("nan")}
+
+
 @register_metrics("VibroConveyor-v0", record=("conveying_velocity", "setpoint"))
 def setpoint_metrics(episode: Episode) -> dict:
     """``tracking_error`` = mean |V_m - setpoint| (m/s) over the intervals, and the drive use."""
@@ -205,7 +229,9 @@ class EvaluationResult:
     ``mean_return``, ``std_return`` (population std, ddof 0); ``metrics``: the mean over
     episodes of each physical metric (:data:`METRICS`; empty when the env has none);
     ``reference``: (J_ref, J_random) or None; ``score``: 100 (J - J_random) / (J_ref -
-    J_random) with J = ``mean_return``, None without a reference.
+    J_random) with J = ``mean_return``, None without a reference.  Drive quality
+    (:func:`action_metrics`): ``action_tv`` / ``at_bounds`` the means over episodes,
+    ``episode_action_tv`` / ``episode_at_bounds`` per episode.
     """
     env_id: str
     difficulty: str | None
@@ -224,6 +250,10 @@ class EvaluationResult:
     policy: str
     env_kwargs: dict
     wall_time_s: float
+    action_tv: float = float("nan")
+    at_bounds: float = float("nan")
+    episode_action_tv: tuple = ()
+    episode_at_bounds: tuple = ()
 
     def to_dict(self) -> dict:
         """JSON-safe plain data (through :func:`vibrogym.jsonout.json_text`: NaN -> None)."""
@@ -295,6 +325,7 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     t0 = time.perf_counter()
     env = _make_env(env_id, kwargs, tasks)
     try:
+        box = env.action_space if isinstance(env.action_space, gym.spaces.Box) else None
         check = getattr(ctrl, "check_env", None)
         if callable(check):
             check(env)
@@ -321,10 +352,16 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     per = tuple(metric_fn(e) for e in eps) if metric_fn is not None else ()
     means = {key: float(np.mean([m[key] for m in per])) for key in (per[0] if per else {})}
     mean_ret = float(returns.mean())
+    drive = [action_metrics(e, box.low, box.high) if box is not None else
+             {"action_tv": float("nan"), "at_bounds": float("nan")} for e in eps]
     return EvaluationResult(
         env_id=bare, difficulty=difficulty, plant_split=plant_split, episodes=len(eps),
         seed=int(seed), seeds=tuple(seeds), returns=tuple(map(float, returns)),
         lengths=tuple(e.steps for e in eps), mean_return=mean_ret,
         std_return=float(returns.std()), metrics=means, episode_metrics=per,
         reference=ref, score=None if ref is None else score(mean_ret, ref),
-        policy=repr(ctrl), env_kwargs=kwargs, wall_time_s=wall)
+        policy=repr(ctrl), env_kwargs=kwargs, wall_time_s=wall,
+        action_tv=float(np.mean([d["action_tv"] for d in drive])),
+        at_bounds=float(np.mean([d["at_bounds"] for d in drive])),
+        episode_action_tv=tuple(d["action_tv"] for d in drive),
+        episode_at_bounds=tuple(d["at_bounds"] for d in drive))

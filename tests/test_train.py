@@ -1,0 +1,197 @@
+"""agents/train.py (every algo, flags, rl-zoo3 files, resume), the learners' statistics and
+drive-quality helpers, and benchmarks/learners.py --quick: seconds-long runs on a tiny scene."""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+# 8 soft particles, 0.02 s intervals, 5-interval episodes (as agents/task_controllers' smoke)
+TINY = {"n_particles": 8, "stiffness_scale": 100.0, "control_interval": 0.02,
+        "max_episode_steps": 5}
+FAST = {"ppo": {"n_steps": 16, "batch_size": 16, "n_epochs": 2},
+        "recurrentppo": {"n_steps": 16, "batch_size": 16, "n_epochs": 2},
+        "sac": {"learning_starts": 8, "batch_size": 16},
+        "tqc": {"learning_starts": 8, "batch_size": 16}}
+
+
+def _args(algo, out, timesteps=32, **kw):
+    from agents.train import TrainArgs
+    return TrainArgs(algo=algo, timesteps=timesteps, num_envs=2, env_kwargs=dict(TINY),
+                     out=str(out), eval_episodes=1, hp=dict(FAST[algo]), **kw)
+
+
+# ------------------------------------------------------------ statistics, drive quality
+def test_crossed_bootstrap_matches_the_hand_computed_distribution():
+    """scores [[0, 1], [2, 10]] (2 seeds x 2 episodes): rows and columns resampled
+    independently give 16 equally likely 2x2 matrices; the IQM of 4 values is the mean of
+    the middle two.  Rows (0,0): IQMs 0, .5, .5, 1; rows (1,1): 2, 6, 6, 10; mixed rows
+    (twice): 1, 1.5, 1.5, 5.5.  CDF (of 16): 0:1, .5:3, 1:6, 1.5:10, 2:11, 5.5:13, 6:15,
+    10:16, so the 25 / 75 % quantiles are 1 and 5.5 and the 5 / 95 % ones 0 and 10."""
+    from vibrogym.benchmark_stats import crossed_bootstrap_ci, iqm
+    x = [[0.0, 1.0], [2.0, 10.0]]
+    assert iqm(np.ravel(x)) == pytest.approx(1.5)
+    assert crossed_bootstrap_ci(x, n_boot=20000, level=0.5) == pytest.approx((1.0, 5.5))
+    assert crossed_bootstrap_ci(x, n_boot=20000, level=0.9) == pytest.approx((0.0, 10.0))
+    # the vectorised IQM path equals the generic one; one seed = a 1-D array
+    y = np.random.default_rng(1).normal(size=(3, 7))
+    assert crossed_bootstrap_ci(y, n_boot=300, seed=4) == pytest.approx(crossed_bootstrap_ci(
+        y, stat=lambda v: iqm(v), n_boot=300,
+                                                                                 seed=4), rel=1e-12)
+    assert crossed_bootstrap_ci(y[0]) == crossed_bootstrap_ci(y[:1])
+    with pytest.raises(ValueError, match="scores"):
+        crossed_bootstrap_ci([[1.0, np.nan]])
+
+
+def test_action_metrics_by_hand():
+    from vibrogym.benchmark import action_metrics
+    from vibrogym.control import Episode
+    u = np.array([[0.0, 0.0], [0.5, -0.5], [2.0, -0.5], [0.995, -0.5]])
+    ep = Episode(0.0, 4, np.zeros(4), u, np.zeros((5, 1)), {}, {}, False, True)
+    m = action_metrics(ep, -1.0, 1.0)
+    # clipped (0,0) (.5,-.5) (1,-.5) (.995,-.5): |du| = 1.0, 0.5, 0.005; the last two within
+    # 1 % of the range (0.02) of the upper bound
+    assert m["action_tv"] == pytest.approx(1.505)
+    assert m["at_bounds"] == pytest.approx(0.5)
+    # other bounds are scaled to [-1, 1] first: [0, 10] -> 5 to 10 is a change of 1
+    ep2 = Episode(0.0, 2, np.zeros(2), np.array([[5.0], [10.0]]), np.zeros((3, 1)), {}, {},
+                  False, True)
+    assert action_metrics(ep2, 0.0, 10.0) == pytest.approx({"action_tv": 1.0, "at_bounds": 0.5})
+
+
+# ------------------------------------------------------------------- flags and YAML
+def test_every_hyperparameter_is_a_flag_and_wins_over_the_yaml():
+    pytest.importorskip("sb3_contrib")
+    pytest.importorskip("yaml")
+    from agents.train import parse_args, resolve
+    args = parse_args(["--algo", "tqc", "--use-sde", "--learning-rate", "1e-4", "--policy-kwargs",
+                       '{"net_arch": [32, 32]}', "--top-quantiles-to-drop-per-net", "3",
+                       "--frame-stack", "3", "--timesteps", "500", "--env-kwargs",
+                       '{"n_particles": 8}', "--train-freq", "[2, \"step\"]"])
+    cfg = resolve(args)
+    kw = cfg["kwargs"]
+    assert kw["learning_rate"] == 1e-4 and kw["use_sde"] is True
+    assert kw["policy_kwargs"] == {"net_arch": [32, 32]} and kw["train_freq"] == (2, "step")
+    assert kw["top_quantiles_to_drop_per_net"] == 3 and kw["tau"] == 0.02    # tau from tqc.yml
+    assert cfg["frame_stack"] == 3 and cfg["timesteps"] == 500
+    assert cfg["plant_split"] == "train"                                   # tqc.yml env_kwargs
+    assert cfg["env_kwargs"] == {"n_particles": 8}
+    with pytest.raises(ValueError, match="n-epochs"):                      # SAC has no n_epochs
+        parse_args(["--algo", "sac", "--n-epochs", "3"])
+    with pytest.raises(ValueError, match="algo"):
+        parse_args(["--algo", "dqn"])
+
+
+def test_zoo_file_features(tmp_path):
+    """The rl-zoo3 format: a 'default' entry for unknown ids, zoo strings for policy_kwargs
+    and normalize (literals only, no eval), lin_<x> schedules; unknown keys are refused."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("yaml")
+    from agents.train import TrainArgs, resolve
+    f = tmp_path / "ppo.yml"
+    f.write_text("default:\n  n_timesteps: 1000\n  policy_kwargs: \"dict(net_arch=[8, 8])\"\n"
+                 "  normalize: \"{'norm_obs': True, 'norm_reward': False}\"\n"
+                 "  learning_rate: lin_0.001\n")
+    cfg = resolve(TrainArgs(env_id="VibroNew-v0", hyperparams=str(f)))
+    assert cfg["kwargs"]["policy_kwargs"] == {"net_arch": [8, 8]}
+    assert cfg["normalize"] == {"norm_obs": True, "norm_reward": False}
+    assert cfg["kwargs"]["learning_rate"](1.0) == pytest.approx(1e-3)
+    assert cfg["kwargs"]["learning_rate"](0.5) == pytest.approx(5e-4)
+    assert cfg["timesteps"] == 1000 and cfg["num_envs"] == 8
+    f.write_text("default:\n  n_timesteps: 10\n  policy_kwargs: \"__import__('os')\"\n")
+    with pytest.raises(ValueError, match="policy_kwargs"):
+        resolve(TrainArgs(env_id="VibroNew-v0", hyperparams=str(f)))
+    f.write_text("default:\n  n_timesteps: 10\n  n_epochs_typo: 3\n")
+    with pytest.raises(ValueError, match="n_epochs_typo"):
+        resolve(TrainArgs(env_id="VibroNew-v0", hyperparams=str(f)))
+
+
+# ----------------------------------------------------------------- training smoke
+@pytest.mark.parametrize("algo", ["ppo", "sac", "tqc", "recurrentppo"])
+def test_each_algo_trains_and_evaluates(tmp_path, algo):
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("sb3_contrib")
+    from agents.learned import load_learner
+    from agents.train import train
+    from vibrogym.benchmark import evaluate
+    extra = {"frame_stack": 2} if algo in ("ppo", "recurrentppo") else {}
+    rec = train(_args(algo, tmp_path / algo, 32, **extra))    # SAC / TQC: gSDE (their YAML)
+    assert rec["done"] and rec["env_steps"] >= 32 and rec["algo"] == algo
+    assert rec["plant_split"] == "train" and rec["frame_stack"] == extra.get("frame_stack", 1)
+    steps = [p["env_steps"] for p in rec["learning_curve"]]
+    assert steps == sorted(steps) and steps[-1] == rec["env_steps"]
+    for d in (tmp_path / algo, tmp_path / algo / "best"):
+        assert (d / "model.zip").exists() and (d / "vecnormalize.pkl").exists()
+        policy, record = load_learner(d)
+        res = evaluate("VibroConveyor-v0", policy, plant_split="test_interp", episodes=1,
+                       env_kwargs=TINY)
+        assert res.lengths == (5,) and np.isfinite(res.mean_return)
+        assert 0.0 <= res.at_bounds <= 1.0 and res.action_tv >= 0.0
+    assert record["seed"] == 0
+
+
+def test_checkpoint_resume_and_finished_runs(tmp_path):
+    """A run of 64 steps with checkpoints, then the same --out asked for 96: it resumes
+    from the 64-step checkpoint (the record says so, the curve goes on); asking again for
+    96 does not rerun; --no-resume starts over."""
+    pytest.importorskip("stable_baselines3")
+    from agents.train import train
+    out = tmp_path / "run"
+    first = train(_args("ppo", out, 64, checkpoint_every=32, eval_every=32))
+    assert first["resumes"] == [] and first["env_steps"] == 64
+    last = json.loads((out / "checkpoints" / "last.json").read_text())
+    assert last["env_steps"] == 64 and (out / "checkpoints" / last["dir"] / "model.zip").exists()
+    second = train(_args("ppo", out, 96, checkpoint_every=32, eval_every=32))
+    assert second["resumes"] == [64] and second["env_steps"] == 96
+    assert [p["env_steps"] for p in second["learning_curve"]] == [32, 64, 96]
+    assert second["wall_s"] > first["wall_s"]
+    assert train(_args("ppo", out, 96, checkpoint_every=32)).get("skipped") is True
+    fresh = train(_args("ppo", out, 32, resume=False))
+    assert fresh["resumes"] == [] and fresh["env_steps"] == 32
+
+
+def test_seeds_run_in_process_one_job_per_seed(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import dataclasses
+
+    from agents.train import train_many
+    args = dataclasses.replace(_args("ppo", tmp_path, 16), seeds="3,4", workers=0)
+    recs = train_many(args)
+    assert [r["seed"] for r in recs] == [3, 4]
+    assert all((tmp_path / f"seed_{k}" / "model.zip").exists() for k in (3, 4))
+
+
+def test_learners_benchmark_quick(tmp_path):
+    """benchmarks/learners.py --quick on a one-algo plan: rows with the issue's keys, a
+    score relative to this run's reference and random rows, and a rerun from the cache."""
+    pytest.importorskip("stable_baselines3")
+    import yaml
+
+    from benchmarks import learners as L
+    plan = yaml.safe_load(L.PLAN.read_text())
+    plan["quick"]["algos"] = ["ppo"]
+    plan["quick"]["timesteps"] = 16
+    plan["quick"]["env_kwargs"] = {"VibroConveyor-v0": TINY}
+    (tmp_path / "plan.yml").write_text(yaml.safe_dump(plan))
+    argv = ["--quick", "--plan", str(tmp_path / "plan.yml"), "--runs", str(tmp_path / "runs"),
+            "--docs", str(tmp_path / "docs")]
+    assert L.main(argv) == 0
+    data = json.loads((tmp_path / "docs" / "benchmark.json").read_text())
+    rows = {(r["plant_split"], r["controller"]): r for r in data["rows"]}
+    for split in ("test_interp", "test_extrap"):
+        for c in ("random", "reference", "best constant", "ppo"):
+            r = rows[(split, c)]
+            assert set(L.ROW_KEYS) <= set(r)
+        assert rows[(split, "random")]["score_iqm"] == pytest.approx(0.0)
+        assert rows[(split, "reference")]["score_iqm"] == pytest.approx(100.0)
+        assert rows[(split, "ppo")]["env_steps"] >= 16 and rows[(split, "ppo")]["wall_s"] > 0
+    assert "benchmark-table:begin" in (tmp_path / "docs" / "benchmark.md").read_text()
+    assert (tmp_path / "docs" / "benchmark_curves.png").exists()
+    assert L.main(argv) == 0                                # resumed: everything cached
+    again = json.loads((tmp_path / "docs" / "benchmark.json").read_text())
+    assert [r["score_iqm"] for r in again["rows"]] == [r["score_iqm"] for r in data["rows"]]
