@@ -73,7 +73,7 @@ if str(HERE.parent) not in sys.path:          # `python agents/train.py` from th
 from agents.learned import ALGOS, LearnedPolicy, algo_class  # noqa: E402
 
 __all__ = ["TrainArgs", "parse_args", "hyperparameter_names", "load_zoo_entry", "resolve",
-           "train", "train_job", "train_many", "out_dir", "main", "VALIDATION_SEED", "ZOO_KEYS"]
+           "train", "train_job", "train_many", "out_dir", "share_repo_path", "main", "VALIDATION_SEED", "ZOO_KEYS"]
 
 VALIDATION_SEED = 1          # evaluate(..., seed=1): reset seeds 11000 + k, train split
 ZOO_KEYS = ("policy", "n_timesteps", "n_envs", "normalize", "frame_stack", "env_kwargs")
@@ -482,6 +482,15 @@ def train(args: TrainArgs) -> dict:
     return record
 
 
+def share_repo_path() -> None:
+    """Put this checkout on ``PYTHONPATH`` so local Dask workers (started after this, with
+    this environment) import ``agents``; a remote scheduler's workers need it themselves."""
+    root = str(HERE.parent)
+    parts = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    if root not in parts:
+        os.environ["PYTHONPATH"] = os.pathsep.join([root] + parts)
+
+
 def train_job(args: TrainArgs) -> dict:
     """One training job on a Dask worker (numba kept to the worker's one thread)."""
     from vibrogym.studies.engine import limit_numba_threads
@@ -500,6 +509,7 @@ def train_many(args: TrainArgs) -> list[dict]:
     if args.workers == 0 and not args.address:
         return [train(job) for job in jobs]
     from vibrogym.studies.engine import dask_client, default_workers
+    share_repo_path()
     n = min(len(jobs), default_workers() if args.workers < 0 else args.workers)
     with dask_client(max(1, n), args.address or None) as client:
         futures = client.map(train_job, jobs, pure=False)

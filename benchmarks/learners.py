@@ -3,7 +3,8 @@
     python benchmarks/learners.py                       # the plan benchmarks/learners_plan.yml
     python benchmarks/learners.py --workers 2           # training jobs on 2 Dask workers
     python benchmarks/learners.py --quick --runs /tmp/lq --docs /tmp/lq   # smoke run (minutes)
-    python benchmarks/learners.py cost --timesteps 3000  # env-steps/s of each algo (compute plan)
+    NUMBA_NUM_THREADS=1 python benchmarks/learners.py cost --timesteps 2048 --docs docs
+                                                        # env-steps/s per algo (compute plan)
 
 One resumable command: every training job (task, difficulty, algo, seed) is
 ``agents/train.py``'s :func:`agents.train.train` into
@@ -175,7 +176,9 @@ def run_jobs(fn, jobs: list, workers: int, address: str) -> list:
         return []
     if workers == 0 and not address:
         return [fn(j) for j in jobs]
+    from agents.train import share_repo_path
     from vibrogym.studies.engine import dask_client, default_workers, map_unordered
+    share_repo_path()
     n = min(len(jobs), default_workers() if workers < 0 else workers)
     with dask_client(max(1, n), address or None) as client:
         return list(map_unordered(client, fn, jobs))
@@ -405,15 +408,17 @@ def commit_models(plan: dict, runs: Path, models: Path) -> list[str]:
 
 # ------------------------------------------------------------------ cost
 def cost(args) -> list[dict]:
-    """Env-steps/s of each algo (gradient cost included) on ``args.task`` (short runs);
-    wall and process CPU time (numba 1 thread + torch 1 thread, as one Dask worker)."""
+    """Env-steps/s of each algo (gradient cost included) on ``args.task`` (short runs of
+    the YAML's settings, SAC / TQC learning from step 256); wall and process CPU time (run
+    it with ``NUMBA_NUM_THREADS=1``: numba and torch on one thread, as one Dask worker)."""
     from agents.train import TrainArgs, train
     rows = []
     for algo in args.algos.split(","):
         out = Path(args.runs) / "cost" / algo
         shutil.rmtree(out, ignore_errors=True)
+        hp = {"learning_starts": 256} if algo in ("sac", "tqc") else {}   # gradients from 256
         targs = TrainArgs(algo=algo, env_id=args.task, timesteps=args.timesteps, out=str(out),
-                          eval_every=10 ** 9, eval_episodes=1, resume=False)
+                          eval_every=10 ** 9, eval_episodes=1, resume=False, hp=hp)
         c0, t0 = time.process_time(), time.perf_counter()
         rec = train(targs)
         cpu, wall = time.process_time() - c0, time.perf_counter() - t0
@@ -424,6 +429,20 @@ def cost(args) -> list[dict]:
                      "load_average_1min": os.getloadavg()[0]})
         print(json_text(rows[-1]), flush=True)
     return rows
+
+
+def cost_markdown(rows: list[dict]) -> str:
+    """The compute-plan table of ``cost`` rows: env steps per CPU-second (numba and torch
+    on one thread each: one Dask worker) and what two such workers do in 60 min."""
+    lines = ["| algo | env steps | training wall (s) | env steps/s (wall) | process CPU (s) "
+             "| env steps per CPU-s | in 60 min on 2 cores (2 workers) | load average |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        per_cpu = r["env_steps"] / r["process_cpu_s"]
+        lines.append(f"| {r['algo']} | {r['env_steps']} | {r['train_wall_s']:.0f} | "
+                     f"{r['env_steps_per_s']:.1f} | {r['process_cpu_s']:.0f} | {per_cpu:.1f} | "
+                     f"{2 * 3600 * per_cpu:,.0f} | {r['load_average_1min']:.1f} |")
+    return "\n".join(lines)
 
 
 # ------------------------------------------------------------------- main
@@ -447,6 +466,10 @@ def main(argv=None) -> int:
         rows = cost(args)
         Path(args.runs).mkdir(parents=True, exist_ok=True)
         (Path(args.runs) / "cost.json").write_text(json_text(rows))
+        if args.docs:
+            from vibrogym.studies.docs_blocks import replace_block
+            replace_block(Path(args.docs) / "benchmark.md", "compute-plan-table",
+                          cost_markdown(rows))
         return 0
     t0 = time.perf_counter()
     runs = Path(args.runs)

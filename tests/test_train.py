@@ -40,9 +40,8 @@ def test_crossed_bootstrap_matches_the_hand_computed_distribution():
     assert crossed_bootstrap_ci(x, n_boot=20000, level=0.9) == pytest.approx((0.0, 10.0))
     # the vectorised IQM path equals the generic one; one seed = a 1-D array
     y = np.random.default_rng(1).normal(size=(3, 7))
-    assert crossed_bootstrap_ci(y, n_boot=300, seed=4) == pytest.approx(crossed_bootstrap_ci(
-        y, stat=lambda v: iqm(v), n_boot=300,
-                                                                                 seed=4), rel=1e-12)
+    generic = crossed_bootstrap_ci(y, stat=lambda v: iqm(v), n_boot=300, seed=4)
+    assert crossed_bootstrap_ci(y, n_boot=300, seed=4) == pytest.approx(generic, rel=1e-12)
     assert crossed_bootstrap_ci(y[0]) == crossed_bootstrap_ci(y[:1])
     with pytest.raises(ValueError, match="scores"):
         crossed_bootstrap_ci([[1.0, np.nan]])
@@ -195,3 +194,50 @@ def test_learners_benchmark_quick(tmp_path):
     assert L.main(argv) == 0                                # resumed: everything cached
     again = json.loads((tmp_path / "docs" / "benchmark.json").read_text())
     assert [r["score_iqm"] for r in again["rows"]] == [r["score_iqm"] for r in data["rows"]]
+
+
+def test_seeds_on_the_dask_engine(tmp_path):
+    """--seeds 0,1 --workers 2: two jobs on a local Dask cluster (workers import agents/)."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("distributed")
+    import subprocess
+    res = subprocess.run([sys.executable, "agents/train.py", "--algo", "ppo", "--timesteps", "16",
+                          "--num-envs", "2", "--env-kwargs", json.dumps(TINY), "--n-steps", "8",
+                          "--batch-size", "8", "--eval-episodes", "1", "--seeds", "0,1",
+                          "--workers", "2", "--out", str(tmp_path), "--json"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    recs = json.loads(res.stdout)
+    assert sorted(r["seed"] for r in recs) == [0, 1]
+    assert all((tmp_path / f"seed_{k}" / "best" / "model.zip").exists() for k in (0, 1))
+
+
+def _committed_learners():
+    for rec in sorted((ROOT / "agents" / "models").glob("*/*/train.json")) + \
+            sorted((ROOT / "agents" / "models").glob("*/*/*/train.json")):
+        data = json.loads(rec.read_text())
+        if "algo" in data and "learning_curve" in data:
+            yield rec.parent
+
+
+@pytest.mark.parametrize("model_dir", list(_committed_learners()) or [None],
+                         ids=lambda p: "none" if p is None else "/".join(p.parts[-2:]))
+def test_committed_learners_reproduce_their_benchmark_score(model_dir):
+    """Each committed learner (agents/models/<task>/<algo>/, written by
+    benchmarks/learners.py) scores inside its docs/benchmark.json interval at
+    test_interp on the first 2 evaluation episodes."""
+    if model_dir is None:
+        pytest.skip("no learner models committed yet (benchmarks/learners.py writes them)")
+    pytest.importorskip("stable_baselines3")
+    from agents.learned import load_learner
+    from vibrogym.benchmark import evaluate
+    bench = json.loads((ROOT / "docs" / "benchmark.json").read_text())
+    policy, rec = load_learner(model_dir)
+    row = next(r for r in bench["rows"] if r["task"] == rec["env_id"] and r["difficulty"]
+               == rec["difficulty"] and r["plant_split"] == "test_interp"
+               and r["controller"] == rec["algo"])
+    res = evaluate(rec["env_id"], policy, difficulty=rec["difficulty"],
+                   plant_split="test_interp", episodes=2, seed=0)
+    j_ref, j_rand = row["reference"]
+    s = 100.0 * (res.mean_return - j_rand) / (j_ref - j_rand)
+    assert row["ci_low"] <= s <= row["ci_high"], (s, row["ci_low"], row["ci_high"])
