@@ -1,5 +1,5 @@
-# What fits in ~60 min on the 2 cores (docs/benchmark.md, compute plan): about 135 k env
-# steps of VibroConveyor-v0 in all at the measured ~19 env steps per CPU-second per
+# What fits in ~60 min on the 2 cores (docs/benchmark.md, compute plan): about 125 k env
+# steps of VibroConveyor-v0 in all at the measured 16-19 env steps per CPU-second per
 # worker (2 workers), evaluation included -- one seed per algorithm, 5 evaluation
 # episodes, VibroConveyor-v0 only (a VibroFeedRate-v0 evaluation alone, 300-interval
 # episodes on the feeder scene, would take most of the hour).  A smoke-sized benchmark,
