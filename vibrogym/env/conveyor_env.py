@@ -339,6 +339,8 @@ class VibroConveyorEnv(gym.Env):
         self.scales = core.ObsScales.from_scene(self.cfg, self.scene)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         if self.cfg.obs_mode == "sensors":
+            if hasattr(self.cfg.task_options, "sensor_suite"):   # the difficulty's sensors
+                sensors = self.cfg.task_options.sensor_suite(sensors)
             self.sensor_suite = SensorSuite.from_spec(sensors)
             self.obs_names = sensor_obs_names(self.cfg.task, self.sensor_suite,
                                               self.scene.is_resonant)

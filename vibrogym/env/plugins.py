@@ -18,7 +18,8 @@ the tasks of issue 15 beside it) is the generic single / vector env shell plus:
     instruments, before the validity flags), e.g. ``("setpoint",)``;
 
   and the methods ``scale_config(scale)`` (the env's ``scale`` argument at this
-  difficulty), ``check_scene(scene)`` (raise ``ValueError`` for a scene the task cannot
+  difficulty), optionally ``sensor_suite(sensors)`` (the env's ``sensors`` argument at
+  this difficulty, a :class:`vibrogym.plant.sensors.SensorSuite`), ``check_scene(scene)`` (raise ``ValueError`` for a scene the task cannot
   run) and ``plant_params(split, rng)`` (task-specific scene fields of a plant drawn for
   ``plant_split``, see :mod:`vibrogym.env.plant_split`; ``{}`` when none);
 * a **task object** with the hooks of :mod:`vibrogym.env.feed_rate` (``start``,
@@ -34,6 +35,7 @@ __all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin"]
 
 TASK_PLUGINS = {
     "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
+    "resonant_drive": "vibrogym.env.resonant_drive_task:ResonantDriveConfig",
 }
 
 

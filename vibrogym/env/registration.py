@@ -21,9 +21,14 @@ ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
     "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
+    "VibroResonantDrive-v0": {"task": "resonant_drive", "control_interval": 0.05,
+                              "frequency_range": (80.0, 120.0)},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
-EPISODE_STEPS = {"VibroFeedRate-v0": 300}
+EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroResonantDrive-v0": 200}   # ... 200 x 0.05 s
+# reward_threshold: the classical reference's mean return at medium difficulty on test_interp
+# (vibrogym.benchmark.REFERENCES; docs/tasks.md)
+REWARD_THRESHOLDS = {}
 
 
 def register_envs() -> None:
@@ -32,6 +37,7 @@ def register_envs() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
                      max_episode_steps=EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS),
+                     reward_threshold=REWARD_THRESHOLDS.get(env_id),
                      kwargs=dict(kwargs))
 
 

@@ -1,0 +1,207 @@
+"""VibroResonantDrive-v0 (vibrogym.env.resonant_drive_task): API, both env checkers in both
+observation modes, determinism, vector env = single env, mass balance, striking, drift and
+sag on the running plant, plant splits, bad options, the reference controller; on a tiny
+soft bed (8 disks, stiffness / 100)."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vibrogym  # noqa: F401  (registers the ids)
+from conftest import checker_warnings
+from vibrogym import benchmark as B
+from vibrogym.dem import layout as L
+from vibrogym.env.resonant_drive_task import DIFFICULTY, PLANTS, ResonantDriveConfig
+from agents.resonant_reference import ResonantCascade, drive_action, oracle, reference
+
+ID = "vibrogym:VibroResonantDrive-v0"
+TINY = dict(stiffness_scale=100.0, n_particles=8,
+            task_options=dict(horizon=1.0, step_every=(0.3, 0.5)))
+
+
+def make(**kw):
+    return gym.make(ID, **{**TINY, "max_episode_steps": 20, **kw})
+
+
+def rollout(env, seed, n, rng_seed=0):
+    rng = np.random.default_rng(rng_seed)
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(rng.uniform(-1, 1, 2))
+        out.append((obs, r, info["conveying_velocity"], info["setpoint"], term))
+        if term:
+            break
+    return out
+
+
+def test_registration_and_spaces():
+    spec = gym.spec("VibroResonantDrive-v0")
+    assert spec.max_episode_steps == 200
+    assert spec.kwargs["frequency_range"] == (80.0, 120.0)
+    assert spec.reward_threshold == B.REFERENCES.get(
+        ("VibroResonantDrive-v0", "medium", "test_interp"), (None,))[0]
+    u = make().unwrapped
+    assert u.cfg.obs_mode == "sensors" and u.cfg.difficulty == "medium"
+    names = u.obs_names
+    for n in ("amplitude", "tray_phase", "drive_power", "camera_velocity", "setpoint"):
+        assert n in names
+    assert u.cfg.max_stroke is None and u.cfg.max_acceleration is None   # striking possible
+    assert make(obs_mode="privileged").unwrapped.obs_names[1:3] == ("setpoint", "setpoint_error")
+
+
+@pytest.mark.parametrize("mode", ["sensors", "privileged"])
+def test_env_checkers(mode):
+    assert checker_warnings(make(obs_mode=mode)) == []
+
+
+def test_difficulty_table_sets_sensors_and_disturbances():
+    for level, row in DIFFICULTY.items():
+        u = make(difficulty=level, task_options=None).unwrapped
+        o = u.cfg.task_options
+        assert (o.velocity_delay, o.velocity_noise, o.drift, o.sag) == (
+            row["velocity_delay"], row["velocity_noise"], row["drift"], row["sag"])
+        assert u.sensor_suite.tray_phase.noise_std == row["phase_noise"]
+        assert u.sensor_suite.drive_power.noise_std == row["power_noise"]
+    # a sensors dict changes the level's instruments field by field
+    u = make(difficulty="hard", sensors={"tray_phase": {"delay": 0.05}}).unwrapped
+    assert u.sensor_suite.tray_phase.delay == 0.05
+    assert u.sensor_suite.tray_phase.noise_std == DIFFICULTY["hard"]["phase_noise"]
+
+
+def test_bad_options_raise_value_error():
+    with pytest.raises(ValueError, match="difficulty"):
+        gym.make(ID, difficulty="brutal")
+    with pytest.raises(ValueError, match="drive_model = 'resonant'"):
+        gym.make(ID, scene="periodic")
+    with pytest.raises(ValueError, match="velocity_range"):
+        ResonantDriveConfig(velocity_range=(0.08, 0.02))
+    with pytest.raises(ValueError, match="a_max"):
+        ResonantDriveConfig(a_max=0.0)
+    with pytest.raises(ValueError, match="drift"):
+        ResonantDriveConfig(drift=0.9)
+    with pytest.raises(ValueError, match="unknown: 'bogus'"):
+        make(task_options=dict(bogus=1))
+    with pytest.raises(ValueError, match="setpoint"):
+        make().reset(seed=0, options=dict(schedule="constant", setpoint=0.5))
+    with pytest.raises(ValueError, match="sensors"):
+        make(sensors={"nope": {}})
+
+
+def test_determinism_and_vector_env_equal_single_env():
+    a = rollout(make(), 5, 12)
+    b = rollout(make(), 5, 12)
+    for x, y in zip(a[1:], b[1:]):
+        assert np.array_equal(x[0], y[0]) and x[1:] == y[1:]
+    n, seed = 2, 7
+    venv = gym.make_vec(ID, num_envs=n, **{**TINY, "max_episode_steps": 20})
+    singles = [make() for _ in range(n)]
+    obs, _ = venv.reset(seed=seed)
+    for i, env in enumerate(singles):
+        assert np.array_equal(obs[i], env.reset(seed=seed + i)[0])
+    rng = np.random.default_rng(1)
+    for t in range(12):
+        act = rng.uniform(-1, 1, (n, 2)) * 0.5
+        obs, rew, term, trunc, infos = venv.step(act)
+        for i, env in enumerate(singles):
+            o, r, te, tr, info = env.step(act[i])
+            assert np.array_equal(obs[i], o) and rew[i] == r, (t, i)
+            assert infos["natural_frequency"][i] == info["natural_frequency"]
+    venv.close()
+
+
+def test_mass_balance_and_reward_terms():
+    env = make()
+    obs, info = env.reset(seed=2)
+    total = info["mass_balance"]["total"]
+    act = drive_action(0.4, 100.0, (80.0, 120.0))
+    for _ in range(10):
+        obs, r, term, trunc, info = env.step(act)
+        assert info["mass_balance"]["total"] == pytest.approx(total)
+        assert r == pytest.approx(info["reward_tracking"] + info["reward_power"]
+                                  + info["reward_action_change"] + info["reward_strike"])
+        assert info["reward_tracking"] == pytest.approx(
+            -abs(info["conveying_velocity"] - info["setpoint"]) / 0.02)
+        assert info["electrical_power"] >= info["drive_power"] - 1e-12
+
+
+def test_striking_terminates_with_a_penalty():
+    env = make(task_options=dict(horizon=1.0, a_max=0.05e-3), max_episode_steps=20)
+    env.reset(seed=0, options=dict(disturbances=False))
+    full = drive_action(1.0, 100.0, (80.0, 120.0))
+    for k in range(20):
+        _obs, r, term, trunc, info = env.step(full)
+        if term:
+            break
+    assert term and info["struck"] and info["tray_peak"] > 0.05e-3
+    assert info["reward_strike"] == pytest.approx(-3.0 * max(1, 20 - k - 1))
+    # under the limit nothing strikes
+    env = make(task_options=dict(horizon=1.0))
+    env.reset(seed=0, options=dict(disturbances=False))
+    for _ in range(10):
+        _obs, _r, term, _tr, info = env.step(drive_action(0.1, 100.0, (80.0, 120.0)))
+        assert not term and not info["struck"]
+
+
+def _phases(drift, n=25):
+    env = make(task_options=dict(horizon=0.5, drift=drift, sag=0.0), max_episode_steps=n)
+    env.reset(seed=4)
+    task = env.unwrapped.task
+    out = []
+    for _ in range(n):
+        _o, _r, _te, _tr, info = env.step(drive_action(0.2, 100.0, (80.0, 120.0)))
+        out.append((info["tray_phase"], info["natural_frequency"]))
+    return np.array(out), task, env.unwrapped.sim
+
+
+def test_drift_moves_the_measured_resonance():
+    still, _t, _s = _phases(0.0)
+    drifted, task, sim = _phases(0.4)
+    d = task.drift_total
+    assert 0.2 <= abs(d) <= 0.4
+    k0 = sim.scene.tray_stiffness
+    assert sim.world.prm[L.K_TRAY_K] == pytest.approx(k0 * (1 + d) ** 2)
+    assert drifted[-1, 1] == pytest.approx(sim.scene.tray_natural_frequency * (1 + d))
+    # a stiffer tray (f_n up) lags less at a fixed drive frequency, a softer one more
+    change = drifted[-5:, 0].mean() - still[-5:, 0].mean()
+    assert abs(change) > 0.3 and math.copysign(1, change) == -math.copysign(1, d)
+
+
+def test_sag_scales_the_force_gain_and_plant_splits_draw_the_lists():
+    env = make(task_options=dict(horizon=1.0, sag=0.1, sag_events=1))
+    env.reset(seed=1)
+    u = env.unwrapped
+    f0 = u.sim.scene.tray_force_gain
+    assert u.sim.world.prm[L.K_TRAY_F0] == pytest.approx(f0 * u.task.gain_factor)
+    assert 0.9 <= u.task.gain_factor <= 1.1 and u.task.gain_factor != 1.0
+    (k_sag, g), = u.task.sags.items()
+    for _ in range(k_sag + 1):
+        env.step(drive_action(0.1, 100.0, (80.0, 120.0)))
+    assert u.sim.world.prm[L.K_TRAY_F0] == pytest.approx(f0 * g)
+    env = gym.make(ID, stiffness_scale=100.0, plant_split="train",
+                   task_options=dict(horizon=1.0), max_episode_steps=5)
+    seen = set()
+    for s in range(4):
+        env.reset(seed=s)
+        sc = env.unwrapped.sim.scene
+        assert sc.n_particles in PLANTS["train"]["n_particles"]
+        assert sc.tray_quality_factor in PLANTS["train"]["tray_quality_factor"]
+        assert sc.tray_natural_frequency in PLANTS["train"]["tray_natural_frequency"]
+        seen.add((sc.n_particles, sc.tray_natural_frequency))
+    assert len(seen) > 1
+
+
+def test_reference_and_oracle_keep_below_the_stops_and_beat_a_dead_drive():
+    opts = dict(schedule="constant", setpoint=0.04, disturbances=False)
+    keys = ("conveying_velocity", "setpoint", "struck")
+    from vibrogym.control import run_episode
+    env = make(max_episode_steps=30, difficulty="easy", task_options=dict(horizon=1.5))
+    dead = run_episode(env, lambda obs: np.array([-1.0, 0.0]), seed=0, options=opts, record=keys)
+    for ctrl in (reference(), oracle()):
+        ep = run_episode(env, ctrl, seed=0, options=opts, record=keys)
+        assert not ep.info["struck"].any() and ep.steps == 30
+        assert ep.episode_return > dead.episode_return
+    with pytest.raises(ValueError, match="resonant_drive"):
+        ResonantCascade().reset(None, {}, gym.make("vibrogym:VibroConveyor-v0"))
