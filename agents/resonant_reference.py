@@ -7,7 +7,10 @@
 * **Amplitude loop (inner PI).**  u = A* / G0 + I_a + Ka (A* - A), I_a += Ki (A* - A) / G0,
   A the accelerometer's amplitude (last whole period), G0 the loaded tray's gain at
   resonance (m per unit duty, nameplate estimate); u clamped to [0, 1] with the integral
-  held inside.  A measured amplitude above ``0.9 a_max`` cuts the duty at once.
+  held inside; the duty rises by at most ``du_max`` per interval (the tray's envelope
+  builds up over tau = 2 m_t / c, 0.064 s) and the integral is frozen while it does
+  (conditional integration: no start-up windup).  A measured amplitude above ``0.8 a_max``
+  cuts the duty at once.
 * **Frequency loop (slow, phase-locked).**  f += -Kf (phi - pi / 2), phi the measured lag of
   the tray behind the force: it drives the phase to 90 deg, the loaded resonance, which
   moves with the bed's effective mass (amplitude-dependent), the stiffness drift and the
@@ -50,11 +53,12 @@ class ResonantCascade:
 
     def __init__(self, kv: float = 1.0e-3, tau_v: float = 0.4, a0: float = 0.03e-3,
                  s_a: float = 1.7e-3, g0: float = 0.4e-3, ka: float = 0.3, ki: float = 0.4,
-                 kf: float = 0.4, f0: float = 100.0, a_safe: float = 0.24e-3,
+                 kf: float = 0.4, f0: float = 100.0, a_safe: float = 0.22e-3,
+                 du_max: float = 0.1,
                  phase_min_amplitude: float = 0.03e-3, true_plant: bool = False):
         self.kv, self.tau_v, self.a0, self.s_a = float(kv), float(tau_v), float(a0), float(s_a)
         self.g0, self.ka, self.ki, self.kf = float(g0), float(ka), float(ki), float(kf)
-        self.f0, self.a_safe = float(f0), float(a_safe)
+        self.f0, self.a_safe, self.du_max = float(f0), float(a_safe), float(du_max)
         self.phase_min_amplitude = float(phase_min_amplitude)
         self.true_plant = bool(true_plant)
         self.env = None
@@ -121,12 +125,15 @@ class ResonantCascade:
         # amplitude PI -> duty (the feed-forward divided by the force-gain factor)
         ea = a_set - a
         u_ff = a_set / (self.g0 * self.gain)
-        self.i_a += self.ki * ea / self.g0
         p = self.ka * ea / self.g0
+        u_new = u_ff + p + self.i_a + self.ki * ea / self.g0
+        if u_new <= self.duty + self.du_max:     # conditional integration: not while the
+            self.i_a += self.ki * ea / self.g0   # duty is rate-limited (the tray builds up)
         self.i_a = float(np.clip(self.i_a, -u_ff - p, 1.0 - u_ff - p))
-        duty = float(np.clip(u_ff + p + self.i_a, 0.0, 1.0))
-        if a > 0.9 * self.a_max:             # about to strike: cut at once
-            duty = min(duty, self.duty * 0.8 * self.a_max / a)
+        duty = float(np.clip(u_ff + p + self.i_a, 0.0, min(1.0, self.duty + self.du_max)))
+        if a > 0.8 * self.a_max:             # about to strike: cut at once, integral with it
+            duty = min(duty, self.duty * 0.7 * self.a_max / a)
+            self.i_a = duty - u_ff - p
         # phase-locked frequency loop: lag -> pi / 2
         if a > self.phase_min_amplitude:
             self.f -= self.kf * (phi - 0.5 * math.pi)
