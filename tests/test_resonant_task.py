@@ -186,11 +186,17 @@ def test_sag_scales_the_force_gain_and_plant_splits_draw_the_lists():
     for s in range(4):
         env.reset(seed=s)
         sc = env.unwrapped.sim.scene
-        assert sc.n_particles in PLANTS["train"]["n_particles"]
+        assert sc.density in PLANTS["train"]["density"]
         assert sc.tray_quality_factor in PLANTS["train"]["tray_quality_factor"]
         assert sc.tray_natural_frequency in PLANTS["train"]["tray_natural_frequency"]
-        seen.add((sc.n_particles, sc.tray_natural_frequency))
+        seen.add((sc.density, sc.tray_natural_frequency))
     assert len(seen) > 1
+    # the vector env batches worlds of one particle count: a plant split keeps it
+    venv = gym.make_vec(ID, num_envs=2, stiffness_scale=100.0, n_particles=8, plant_split="train",
+                        task_options=dict(horizon=1.0), max_episode_steps=5)
+    venv.reset(seed=0)
+    venv.step(np.zeros((2, 2)))
+    venv.close()
 
 
 def test_reference_and_oracle_keep_below_the_stops_and_beat_a_dead_drive():

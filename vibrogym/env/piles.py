@@ -29,7 +29,8 @@ from ..simulation import Simulation
 # a pile settled with other values of these is a good start for settling a new one
 _NON_GEOMETRIC = ("friction_pp", "friction_pw", "restitution_pp", "restitution_pw",
                   "tangential_damping", "trough_angle_deg", "stiffness_pp", "stiffness_pw",
-                  "tray_quality_factor", "tray_natural_frequency", "tray_mass", "tray_force_gain")
+                  "tray_quality_factor", "tray_natural_frequency", "tray_mass", "tray_force_gain",
+                  "density")
 
 
 def _scene_key(scene: Scene) -> tuple:
@@ -76,8 +77,8 @@ class PileCache:
     ``get(scene, k)`` returns pile number ``k`` of ``scene``: the state of
     ``Simulation(scene, seed=k)`` after its settling.  When a ``donor`` scene
     is given that differs from ``scene`` only in non-geometric fields
-    (friction, restitution, damping, stiffness, trough angle, a resonant tray's
-    fields), the pile is
+    (friction, restitution, damping, stiffness, trough angle, density, a resonant
+    tray's fields), the pile is
     instead pile ``k`` of the donor placed into ``scene`` and settled there
     (a few hundredths of a simulated second instead of a fill from scratch).
     With ``relax`` (the throughput task), the pile is then relaxed without the

@@ -19,8 +19,11 @@ the tray's peak stroke over the last whole drive period (``Simulation.tray_peak`
 
 **Disturbances** (per episode, own rng stream):
 
-* bed load between episodes: ``n_particles`` from :data:`PLANTS` (a list per plant split,
-  so the settled piles are cached);
+* bed load between episodes: the material's ``density`` from :data:`PLANTS` (a list per
+  plant split; the 40-disk bed of 0.30 kg at the paper's 1190 kg/m^3), not the particle
+  count: the native vector env batches worlds of one particle count, so a count drawn per
+  episode would break ``make_vec`` with a plant split; the pile is settled at the nominal
+  density and relaxes under the drawn one in the first steps (as for friction);
 * spring stiffness drift (warm-up of the springs): the empty tray's natural frequency moves
   linearly from f_n to f_n (1 + d) over ``horizon``, |d| = ``drift`` U(0.5, 1), random
   sign: ``prm[K_TRAY_K]`` = k (1 + d t / horizon)^2 written in place each interval (the
@@ -72,26 +75,29 @@ __all__ = ["ResonantDriveConfig", "ResonantDriveTask", "DIFFICULTY", "PLANTS", "
 # leaves headroom under the 0.3 mm striking limit
 VELOCITY_RANGE = (0.02, 0.08)        # m/s
 
-# difficulty -> surface-velocity sensor delay (s) and noise (m/s), tray phase noise (rad),
-# drive power noise (W), dropout of those three, stiffness drift (relative f_n change
-# over the horizon), mains sag (relative force gain), sag events per episode
+# difficulty -> camera velocity delay (s) and noise (m/s), tray phase noise (rad), drive
+# power noise (W), dropout of those three, stiffness drift (relative f_n change over the
+# horizon), mains sag (relative force gain), sag events per episode.  Medium's camera
+# (0.2 s, 8 mm/s = 10 % of the top setpoint) is the gate's choice: with the research note's
+# 0.1 s / 5 mm/s the oracle scored 112 < 120 (docs/tasks.md)
 DIFFICULTY = {
     "easy":   dict(velocity_delay=0.05, velocity_noise=2e-3, phase_noise=0.01,
                    power_noise=0.01, dropout=0.0, drift=0.0, sag=0.0, sag_events=0),
-    "medium": dict(velocity_delay=0.1, velocity_noise=5e-3, phase_noise=0.03,
+    "medium": dict(velocity_delay=0.2, velocity_noise=8e-3, phase_noise=0.03,
                    power_noise=0.02, dropout=0.0, drift=0.05, sag=0.1, sag_events=1),
-    "hard":   dict(velocity_delay=0.15, velocity_noise=8e-3, phase_noise=0.05,
+    "hard":   dict(velocity_delay=0.25, velocity_noise=12e-3, phase_noise=0.05,
                    power_noise=0.05, dropout=0.02, drift=0.08, sag=0.1, sag_events=2),
 }
 
 # plant split -> the task's scene fields (lists: every combination's piles are cached);
 # the shared shape / friction / incline draws are vibrogym.env.plant_split's
+# (density in kg/m^3: the bed load, 0.8 / 1.0 / 1.2 times the paper's 1190 for train)
 PLANTS = {
-    "train": {"n_particles": [30, 40, 50], "tray_quality_factor": [15.0, 20.0, 30.0],
+    "train": {"density": [952.0, 1190.0, 1428.0], "tray_quality_factor": [15.0, 20.0, 30.0],
               "tray_natural_frequency": [96.0, 100.0, 104.0]},
-    "test_interp": {"n_particles": [35, 45], "tray_quality_factor": [25.0],
+    "test_interp": {"density": [1071.0, 1309.0], "tray_quality_factor": [25.0],
                     "tray_natural_frequency": [98.0, 102.0]},
-    "test_extrap": {"n_particles": [25, 55], "tray_quality_factor": [12.0, 40.0],
+    "test_extrap": {"density": [774.0, 1606.0], "tray_quality_factor": [12.0, 40.0],
                     "tray_natural_frequency": [92.0, 108.0]},
 }
 
@@ -210,7 +216,7 @@ class ResonantDriveConfig:
         """Bed load and tray Q, f_n of a plant of ``split`` (:data:`PLANTS`, fixed order)."""
         table = PLANTS[split]
         return {name: table[name][int(rng.integers(len(table[name])))]
-                for name in ("n_particles", "tray_quality_factor", "tray_natural_frequency")}
+                for name in ("density", "tray_quality_factor", "tray_natural_frequency")}
 
     def check_velocity(self, name, value) -> float:
         lo, hi = self.velocity_range
@@ -351,8 +357,15 @@ class ResonantDriveTask:
 ResonantDriveConfig.TASK_CLASS = ResonantDriveTask
 
 
-# the task's benchmark metrics (vibrogym.benchmark imports this module at its end)
-from ..benchmark import register_metrics  # noqa: E402
+# the task's benchmark entries (vibrogym.benchmark imports this module at its end):
+# held-out piles, the measured references, the metrics
+from ..benchmark import REFERENCES, RESET_OPTIONS, register_metrics  # noqa: E402
+
+RESET_OPTIONS["VibroResonantDrive-v0"] = lambda k: {"pile_index": 100 + k % 4}
+# (J_ref, J_random) at medium on test_interp: 8 episodes of evaluate(..., episodes=8) (seeds
+# 10000-10007); J_ref agents/resonant_reference.reference(), J_random random_policy(seed=0);
+# episode sd 17.75 and 92.71 (docs/tasks.md, "VibroResonantDrive-v0")
+REFERENCES[("VibroResonantDrive-v0", "medium", "test_interp")] = (-117.76, -358.45)
 
 
 @register_metrics("VibroResonantDrive-v0",
