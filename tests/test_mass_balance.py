@@ -37,7 +37,8 @@ CASES = [("VibroConveyor-v0", SMALL, "periodic"), ("VibroConveyor-v0", OPEN, "op
          ("VibroConveyorThroughput-v0", THROUGHPUT, "recirculate"),
          ("VibroConveyor-v0", FEEDER, "hopper"),
          ("VibroConveyorThroughput-v0", FEEDER, "hopper-throughput"),
-         ("VibroFeedRate-v0", FEED_RATE, "feed-rate")]
+         ("VibroFeedRate-v0", FEED_RATE, "feed-rate"),
+         ("VibroResonantDrive-v0", dict(SMALL, task_options=dict(horizon=0.9)), "resonant-drive")]
 FED = ("hopper", "hopper-throughput", "feed-rate")
 
 
