@@ -72,8 +72,9 @@ __all__ = ["ResonantDriveConfig", "ResonantDriveTask", "DIFFICULTY", "PLANTS", "
 
 # the nominal 40-disk bed at the loaded resonance (about 100 Hz at strokes over 0.1 mm)
 # conveys 0.04 m/s at a = 0.10 mm and 0.12 m/s at 0.27 mm (docs/tasks.md): the range
-# leaves headroom under the 0.3 mm striking limit
-VELOCITY_RANGE = (0.02, 0.08)        # m/s
+# leaves headroom under the 0.3 mm striking limit; it was (0.02, 0.08) first, where a
+# constant drive scored 96 (docs/tasks.md, Gates)
+VELOCITY_RANGE = (0.01, 0.10)        # m/s
 
 # difficulty -> camera velocity delay (s) and noise (m/s), tray phase noise (rad), drive
 # power noise (W), dropout of those three, stiffness drift (relative f_n change over the
@@ -84,9 +85,9 @@ DIFFICULTY = {
     "easy":   dict(velocity_delay=0.05, velocity_noise=2e-3, phase_noise=0.01,
                    power_noise=0.01, dropout=0.0, drift=0.0, sag=0.0, sag_events=0),
     "medium": dict(velocity_delay=0.2, velocity_noise=8e-3, phase_noise=0.03,
-                   power_noise=0.02, dropout=0.0, drift=0.05, sag=0.1, sag_events=1),
+                   power_noise=0.02, dropout=0.0, drift=0.10, sag=0.1, sag_events=1),
     "hard":   dict(velocity_delay=0.25, velocity_noise=12e-3, phase_noise=0.05,
-                   power_noise=0.05, dropout=0.02, drift=0.08, sag=0.1, sag_events=2),
+                   power_noise=0.05, dropout=0.02, drift=0.15, sag=0.1, sag_events=2),
 }
 
 # plant split -> the task's scene fields (lists: every combination's piles are cached);
