@@ -28,7 +28,7 @@ ENV_IDS = {
 EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroResonantDrive-v0": 200}   # ... 200 x 0.05 s
 # reward_threshold: the classical reference's mean return at medium difficulty on test_interp
 # (vibrogym.benchmark.REFERENCES; docs/tasks.md)
-REWARD_THRESHOLDS = {"VibroResonantDrive-v0": -119.72}
+REWARD_THRESHOLDS = {"VibroResonantDrive-v0": -132.77}
 
 
 def register_envs() -> None:

@@ -365,8 +365,8 @@ from ..benchmark import REFERENCES, RESET_OPTIONS, register_metrics  # noqa: E40
 RESET_OPTIONS["VibroResonantDrive-v0"] = lambda k: {"pile_index": 100 + k % 4}
 # (J_ref, J_random) at medium on test_interp: 8 episodes of evaluate(..., episodes=8) (seeds
 # 10000-10007); J_ref agents/resonant_reference.reference(), J_random random_policy(seed=0);
-# episode sd 15.94 and 95.41 (docs/tasks.md, "VibroResonantDrive-v0")
-REFERENCES[("VibroResonantDrive-v0", "medium", "test_interp")] = (-119.72, -353.70)
+# episode sd 25.68 and 94.92 (docs/tasks.md, "VibroResonantDrive-v0")
+REFERENCES[("VibroResonantDrive-v0", "medium", "test_interp")] = (-132.77, -425.32)
 
 
 @register_metrics("VibroResonantDrive-v0",
