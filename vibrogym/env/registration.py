@@ -1,8 +1,9 @@
 """Gymnasium registration of the conveyor environments (run on ``import vibrogym``).
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
-``VibroConveyorThroughput-v0`` (throughput) and ``VibroFeedRate-v0`` (feed-rate control,
-:mod:`vibrogym.env.feed_rate`) with their entry point, the native
+``VibroConveyorThroughput-v0`` (throughput), ``VibroFeedRate-v0`` (feed-rate control,
+:mod:`vibrogym.env.feed_rate`) and ``VibroResonantDrive-v0`` (resonant drive,
+:mod:`vibrogym.env.resonant_drive_task`) with their entry point, the native
 vector env as ``vector_entry_point`` and ``max_episode_steps``.  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
 loads no entry-point plugins).  The env module itself is imported only when an
