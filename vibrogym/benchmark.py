@@ -365,3 +365,6 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
         at_bounds=float(np.mean([d["at_bounds"] for d in drive])),
         episode_action_tv=tuple(d["action_tv"] for d in drive),
         episode_at_bounds=tuple(d["at_bounds"] for d in drive))
+
+
+from .env import resonant_drive_task as _resonant_drive_task  # noqa: E402,F401  (its metrics)
