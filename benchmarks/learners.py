@@ -112,8 +112,10 @@ FALLBACK_CONSTANTS = {   # 0.03 .. 0.2 mm at 100 Hz, in action units (agents.ope
 
 def smoke_kwargs(task: str) -> dict:
     tc = _registry()
-    if tc is not None:
+    if tc is not None and callable(getattr(tc, "smoke_kwargs", None)):
         return tc.smoke_kwargs(task)
+    if tc is not None and "smoke_kwargs" in tc.CONTROLLERS.get(task, {}):
+        return dict(tc.CONTROLLERS[task]["smoke_kwargs"])
     return {"n_particles": 8, "stiffness_scale": 100.0, "control_interval": 0.02,
             "max_episode_steps": 5} if task == "VibroConveyor-v0" else \
         {"stiffness_scale": 100.0, "max_episode_steps": 5}
@@ -124,7 +126,7 @@ def constants(task: str, plan_task: dict) -> list:
         return [list(map(float, a)) for a in plan_task["constants"]]
     tc = _registry()
     if tc is not None and task in tc.CONTROLLERS:
-        return tc.constants(task)
+        return [list(map(float, a)) for a in tc.CONTROLLERS[task].get("constants", ())]
     from agents.open_loop import drive_to_action
     return [[float(v) for v in drive_to_action(a, 100.0)[0]]
             for a in FALLBACK_CONSTANTS.get(task, ())]
@@ -133,9 +135,10 @@ def constants(task: str, plan_task: dict) -> list:
 def make_controller(task: str, role: str, difficulty, split):
     """The reference / oracle of ``task`` (None when there is none)."""
     tc = _registry()
-    if tc is not None and task in tc.CONTROLLERS:
+    if tc is not None and task in tc.CONTROLLERS:    # the registry's entry (its factories)
+        factory = tc.CONTROLLERS[task].get(role)
         try:
-            return tc.make_controller(task, role, difficulty, split)
+            return None if factory is None else factory(task, difficulty, split)
         except NotImplementedError:
             return None
     if role != "reference":
