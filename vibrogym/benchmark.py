@@ -188,12 +188,16 @@ def _reference(reference) -> tuple[float, float]:
     return float(j_ref), float(j_rand)
 
 
-def evaluation_seeds(seed: int, episodes: int) -> list[int]:
-    """The reset seeds of :func:`evaluate`: ``10_000 + 1000 seed + k``, k < episodes."""
+def evaluation_seeds(seed: int, episodes: int, start: int = 0) -> list[int]:
+    """The reset seeds of :func:`evaluate`: ``10_000 + 1000 seed + k`` for the episodes
+    k = start .. start + episodes - 1 (k < 1000)."""
     seed = integer("seed", seed, "a non-negative integer", lambda v: v >= 0)
-    episodes = integer("episodes", episodes, f"an integer in [1, {SEEDS_PER_EVAL}]",
-                       lambda v: 1 <= v <= SEEDS_PER_EVAL)
-    return [EVAL_SEED_BASE + SEEDS_PER_EVAL * seed + k for k in range(episodes)]
+    start = integer("start", start, f"an integer in [0, {SEEDS_PER_EVAL - 1}]",
+                    lambda v: 0 <= v < SEEDS_PER_EVAL)
+    episodes = integer("episodes", episodes, f"an integer in [1, {SEEDS_PER_EVAL - start}] "
+                       f"(start + episodes <= {SEEDS_PER_EVAL})",
+                       lambda v: 1 <= v <= SEEDS_PER_EVAL - start)
+    return [EVAL_SEED_BASE + SEEDS_PER_EVAL * seed + k for k in range(start, start + episodes)]
 
 
 # ---------------------------------------------------------------- evaluation
@@ -250,7 +254,7 @@ def _make_env(env_id: str, kwargs: dict, tasks: dict):
 
 def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: str | None = None,
              episodes: int = 10, seed: int = 0, env_kwargs: dict | None = None,
-             progress: bool = False, reference=None) -> EvaluationResult:
+             progress: bool = False, reference=None, start: int = 0) -> EvaluationResult:
     """Evaluate ``policy`` on ``episodes`` episodes of ``env_id``.
 
     ``policy``: a Controller, an SB3 model or a callable obs -> action (:func:`as_controller`);
@@ -258,7 +262,10 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     episode's seed first.  The env is made once, ``gymnasium.make(env_id, **env_kwargs)``,
     plus ``difficulty`` / ``plant_split`` only when given (an env that refuses them gives a
     ``ValueError``).  Episode k resets with seed ``10_000 + 1000 seed + k`` and the options
-    ``RESET_OPTIONS[env_id](k)`` if registered.  ``reference``: (J_ref, J_random) for the
+    ``RESET_OPTIONS[env_id](k)`` if registered.  ``start``: the first episode index k (default
+    0): ``evaluate(..., start=s, episodes=n)`` runs episodes s .. s + n - 1 of the same
+    sequence, so evaluations in batches (``benchmarks/tasks_report.py``) concatenate to the
+    one of all their episodes.  ``reference``: (J_ref, J_random) for the
     score, overriding ``REFERENCES[env_id, difficulty, plant_split]``, which is used only
     when ``env_kwargs`` is empty (the references were measured on the default
     configuration: other kwargs give ``score=None`` unless ``reference`` is given).  ``progress``: a tqdm
@@ -266,7 +273,7 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     """
     if not isinstance(env_id, str):
         invalid("env_id", env_id, "a registered Gymnasium env id")
-    seeds = evaluation_seeds(seed, episodes)
+    seeds = evaluation_seeds(seed, episodes, start)
     if difficulty is not None:
         choice("difficulty", difficulty, DIFFICULTIES)
     if plant_split is not None:
@@ -303,7 +310,7 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
             from tqdm.auto import tqdm
             bar = tqdm(total=len(seeds), desc=f"evaluate {bare}", unit="episode")
         eps = []
-        for k, s in enumerate(seeds):
+        for k, s in enumerate(seeds, start=int(start)):
             if callable(getattr(ctrl, "seed_episode", None)):
                 ctrl.seed_episode(s)
             options = options_fn(k) if options_fn is not None else None

@@ -24,7 +24,7 @@ from ..plant.sensors import SensorSuite
 from .piles import PILES, donor_scene
 from .plant_split import draw_plant
 from .plugins import TASK_PLUGINS, plugin_config
-from .render import FrameRenderer
+from .render import FrameRenderer, HumanViewer
 from .sensor_obs import SensorObserver, sensor_obs_names
 
 __all__ = ["VibroConveyorEnv"]
@@ -199,7 +199,11 @@ class VibroConveyorEnv(gym.Env):
 
     ``gymnasium.make("vibrogym:VibroConveyor-v0", **kwargs)``:
 
-    * ``task`` ("setpoint" | "throughput"), ``render_mode`` (None | "rgb_array").
+    * ``task`` ("setpoint" | "throughput"), ``render_mode`` (None | "rgb_array" |
+      "human"): ``render()`` returns the RGB frame (H, W, 3) uint8, or with "human" shows
+      it in a live matplotlib window (``vibrogym.env.render.HumanViewer``; drawn after every
+      ``reset`` and ``step``, at about real time; headless-safe: with a non-interactive
+      backend such as ``MPLBACKEND=Agg`` nothing is shown) and returns None.
     * ``scene``: None (the task's default), a shipped scene name, a TOML path
       or a ``vibrogym.Scene``; the throughput task runs it with
       ``right_end = "recirculate"``.  ``scene_overrides``: dict of any Scene
@@ -298,7 +302,7 @@ class VibroConveyorEnv(gym.Env):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
 
     def __init__(self, render_mode=None, *, task="setpoint", scene=None, fidelity="fast",
                  stiffness_scale=None, scene_overrides=None, randomize=None,
@@ -352,6 +356,8 @@ class VibroConveyorEnv(gym.Env):
                                             np.float32)
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=1.0 / self.cfg.control_interval)
+        self.viewer = HumanViewer(self.metadata["render_fps"], "vibrogym") \
+            if render_mode == "human" else None
         self.renderer = FrameRenderer(self.scene, render_size, self.cfg.velocity_scale,
                                       self.scale_config)
         self.sim: Simulation | None = None
@@ -427,12 +433,17 @@ class VibroConveyorEnv(gym.Env):
                 **core.plant_info(self.ledger, sim, self.scale)}
         if self.task is not None:
             info["setpoint"] = self.task.value
+        if self.render_mode == "human":
+            self.render()
         return obs, info
 
     def step(self, action):
         pending = self.begin_step(action)
         self.sim.step(self._n_steps)
-        return self.finish_step(pending)
+        out = self.finish_step(pending)
+        if self.render_mode == "human":
+            self.render()
+        return out
 
     @property
     def steps_per_interval(self) -> int:
@@ -547,11 +558,17 @@ class VibroConveyorEnv(gym.Env):
     def render(self):
         if self.render_mode is None:
             gym.logger.warn("VibroConveyorEnv.render() called without a render_mode; "
-                            'make the env with render_mode="rgb_array"')
+                            'make the env with render_mode="rgb_array" or "human"')
             return None
         if self.sim is None:
             raise RuntimeError("VibroConveyorEnv.render() called before reset()")
-        return self.renderer.frame(self.sim, self.scale)
+        frame = self.renderer.frame(self.sim, self.scale)
+        if self.render_mode == "human":
+            self.viewer.show(frame)
+            return None
+        return frame
 
     def close(self):
+        if self.viewer is not None:
+            self.viewer.close()
         self.sim = None

@@ -3,7 +3,8 @@
 Registers ``VibroConveyor-v0`` (setpoint tracking),
 ``VibroConveyorThroughput-v0`` (throughput) and ``VibroFeedRate-v0`` (feed-rate control,
 :mod:`vibrogym.env.feed_rate`) with their entry point, the native
-vector env as ``vector_entry_point`` and ``max_episode_steps``.  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
+vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
+(:data:`REWARD_THRESHOLDS`).  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
 loads no entry-point plugins).  The env module itself is imported only when an
 env is made.
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "register_envs"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "EPISODE_STEPS", "REWARD_THRESHOLDS", "register_envs"]
 
 ENTRY_POINT = "vibrogym.env.conveyor_env:VibroConveyorEnv"
 VECTOR_ENTRY_POINT = "vibrogym.env.vector_env:VibroConveyorVectorEnv"
@@ -24,6 +25,16 @@ ENV_IDS = {
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
 EPISODE_STEPS = {"VibroFeedRate-v0": 300}
+# per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
+# return at medium difficulty (issue 15), None until measured (benchmarks/tasks_report.py
+# measures it: docs/tasks_gates.json, "reward_threshold_measured").  VibroConveyor-v0 has
+# no difficulty levels: its value is the reference PI's return on the default
+# configuration (vibrogym.benchmark.REFERENCES, 50 evaluation episodes, docs/evaluate.md).
+REWARD_THRESHOLDS = {
+    "VibroConveyor-v0": -7.382,
+    "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
+    "VibroFeedRate-v0": None,
+}
 
 
 def register_envs() -> None:
@@ -32,6 +43,7 @@ def register_envs() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
                      max_episode_steps=EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS),
+                     reward_threshold=REWARD_THRESHOLDS.get(env_id),
                      kwargs=dict(kwargs))
 
 

@@ -7,6 +7,11 @@ the trough and its particles and, when the scene has them, the plant parts
 (:class:`vibrogym.picture.PlantGeometry`): the hopper reservoir as a box above the
 inlet filled to its level, the gate, the particles falling from the lip on their
 ballistic path, and the discharge scale under the lip with a bar of its reading.
+
+:class:`HumanViewer` shows such frames in a live matplotlib window for
+``render_mode="human"`` (single env: its frame; native vector env: the sub-envs' frames
+tiled).  It is headless-safe: with a non-interactive backend (``MPLBACKEND=Agg``, or no
+display) the figure is drawn off screen and nothing is shown or warned about.
 """
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ import numpy as np
 from .. import validation as V
 from ..picture import HOPPER_BOX, SCALE_WIDTH, scene_geometry
 
-__all__ = ["FrameRenderer", "colormap"]
+__all__ = ["FrameRenderer", "HumanViewer", "colormap", "tile_frames"]
 
 VIRIDIS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98],
                      [253, 231, 37]], dtype=float)
@@ -168,3 +173,66 @@ class FrameRenderer:
         patch = img[row0:row1, col0:col1]
         patch[q <= 1.0] = EDGE
         patch[q <= rim] = colour
+
+
+def tile_frames(frames, columns: int | None = None) -> np.ndarray:
+    """The equally sized RGB ``frames`` (each (H, W, 3)) in a grid, row by row
+    (``columns`` None: ceil(sqrt(n))), with a 2 px white gap; one frame is returned as is."""
+    frames = [np.asarray(f) for f in frames]
+    if not frames:
+        V.invalid("frames", frames, "a non-empty sequence of (H, W, 3) frames")
+    if len(frames) == 1:
+        return frames[0]
+    h, w, _ = frames[0].shape
+    cols = columns or int(math.ceil(math.sqrt(len(frames))))
+    rows = int(math.ceil(len(frames) / cols))
+    gap = 2
+    out = np.full((rows * h + (rows - 1) * gap, cols * w + (cols - 1) * gap, 3), 255, np.uint8)
+    for i, f in enumerate(frames):
+        r, c = divmod(i, cols)
+        out[r * (h + gap):r * (h + gap) + h, c * (w + gap):c * (w + gap) + w] = f
+    return out
+
+
+class HumanViewer:
+    """A live matplotlib window showing RGB frames (``render_mode="human"``).
+
+    :meth:`show` puts a frame into the window (created on first use) and waits 1 / fps s
+    so that playback runs at about real time (``plt.pause``).  With a non-interactive
+    backend (Agg: ``MPLBACKEND=Agg`` or a machine without a display) the figure is only
+    drawn on its canvas: no window, no wait, no warning.  :meth:`close` closes the window.
+    """
+
+    def __init__(self, fps: float, title: str = "vibrogym"):
+        self.fps = float(fps)
+        self.title = title
+        self.fig = self.image = None
+
+    @property
+    def interactive(self) -> bool:
+        """Whether the figure's canvas belongs to an interactive backend (False for Agg)."""
+        return self.fig is not None and \
+            getattr(type(self.fig.canvas), "required_interactive_framework", None) is not None
+
+    def show(self, frame: np.ndarray) -> None:
+        import matplotlib.pyplot as plt
+        if self.fig is None or not plt.fignum_exists(self.fig.number):
+            h, w = frame.shape[:2]
+            self.fig = plt.figure(self.title, figsize=(w / 100.0, h / 100.0), dpi=100)
+            ax = self.fig.add_axes((0.0, 0.0, 1.0, 1.0))
+            ax.set_axis_off()
+            self.image = ax.imshow(frame, interpolation="nearest")
+            if self.interactive:
+                plt.show(block=False)
+        else:
+            self.image.set_data(frame)
+        if self.interactive:
+            plt.pause(1.0 / self.fps)
+        else:
+            self.fig.canvas.draw()
+
+    def close(self) -> None:
+        if self.fig is not None:
+            import matplotlib.pyplot as plt
+            plt.close(self.fig)
+        self.fig = self.image = None

@@ -14,6 +14,11 @@ Autoreset: ``NEXT_STEP`` (default; a finished sub-env is reset on the next
 info, and its last observation and step info are in ``infos["final_obs"]`` /
 ``infos["final_info"]``).  Truncation
 after ``max_episode_steps`` is handled here.
+
+Rendering: ``render_mode="rgb_array"`` -- ``render()`` returns the tuple of the sub-envs'
+frames; ``"human"`` -- the sub-envs' frames tiled in one live matplotlib window
+(:class:`vibrogym.env.render.HumanViewer`, headless-safe), drawn after every ``reset`` and
+``step``; ``render()`` then returns None.
 """
 from __future__ import annotations
 
@@ -24,6 +29,7 @@ from gymnasium.vector.utils import batch_space
 from .. import validation as V
 from ..batch import BatchSimulation
 from .conveyor_env import VibroConveyorEnv
+from .render import HumanViewer, tile_frames
 from .registration import MAX_EPISODE_STEPS
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
@@ -50,7 +56,11 @@ class VibroConveyorVectorEnv(VectorEnv):
             raise ValueError("randomize['n_particles'] is invalid for the vector env: all "
                              "sub-envs must have the same particle count")
         mode = _autoreset_mode(autoreset_mode)
-        self.envs = [VibroConveyorEnv(render_mode=render_mode, **kwargs)
+        V.choice("render_mode", render_mode, (None,) + tuple(VibroConveyorEnv.metadata[
+            "render_modes"]))
+        # "human": the sub-envs make frames, this env shows them tiled in one window
+        sub_mode = "rgb_array" if render_mode == "human" else render_mode
+        self.envs = [VibroConveyorEnv(render_mode=sub_mode, **kwargs)
                      for _ in range(int(num_envs))]
         self.num_envs = int(num_envs)
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
@@ -62,6 +72,8 @@ class VibroConveyorVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.metadata = {"autoreset_mode": mode, "render_modes": first.metadata["render_modes"],
                          "render_fps": first.metadata["render_fps"]}
+        self.viewer = HumanViewer(self.metadata["render_fps"], "vibrogym (vector)") \
+            if render_mode == "human" else None
         self.batch: BatchSimulation | None = None
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
@@ -95,6 +107,8 @@ class VibroConveyorVectorEnv(VectorEnv):
             obs.append(o)
             infos = self._add_info(infos, info, i)
         self.batch = BatchSimulation([env.sim for env in self.envs])
+        if self.render_mode == "human":
+            self.render()
         return np.stack(obs), infos
 
     # ------------------------------------------------------------------- step
@@ -136,14 +150,22 @@ class VibroConveyorVectorEnv(VectorEnv):
                 obs[i], env_infos[i] = self._reset_one(i)
             infos = self._add_info(infos, env_infos[i], i)
         self._needs_reset = np.zeros(n, dtype=bool) if same_step else done
+        if self.render_mode == "human":
+            self.render()
         return np.stack(obs), rewards, terminated, truncated, infos
 
     # ----------------------------------------------------------------- render
     def render(self):
         if self.render_mode is None:
             return None
-        return tuple(env.render() for env in self.envs)
+        frames = tuple(env.render() for env in self.envs)
+        if self.render_mode == "human":
+            self.viewer.show(tile_frames(frames))
+            return None
+        return frames
 
     def close_extras(self, **kwargs):
+        if self.viewer is not None:
+            self.viewer.close()
         for env in self.envs:
             env.close()

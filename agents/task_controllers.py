@@ -1,0 +1,156 @@
+"""The controller registry of the task suite: each task's reference, oracle and constants.
+
+This module owns :data:`CONTROLLERS`, what ``benchmarks/tasks_report.py`` (the gates of
+issue 15) and the learners' benchmark evaluate on a task besides the random policy.  It
+maps a registered env id to a dict with
+
+* ``"reference"``: ``factory(env_id, difficulty, plant_split) -> Controller``, the task's
+  shipped classical reference (its return is J_ref of the score);
+* ``"oracle"``: the same signature, the reference given the **true** plant parameters (it
+  may read ``env.unwrapped.sim.scene`` or the task's state: that is what oracle means), or
+  None when the task has none;
+* ``"constants"``: constant actions (each a list of floats in the env's action box) among
+  which the report searches the best constant policy;
+* ``"spec"`` (optional): ``fn(metrics) -> (met: bool, text: str)``, the task's physical
+  specification, judged on the mean episode metrics of the reference at easy difficulty
+  (``vibrogym.benchmark.evaluate(...).metrics``); None or absent: not defined yet;
+* ``"smoke_kwargs"`` (optional): ``gymnasium.make`` keywords of a tiny version of the task
+  (few particles, soft contacts, a few steps) for tests and ``tasks_report.py --quick``;
+  :func:`smoke_kwargs` falls back to :data:`DEFAULT_SMOKE_KWARGS` for an id without them.
+
+Controllers follow :class:`vibrogym.control.Controller` (``reset(obs, info, env)``,
+``act(obs, info)``).  A task helper adds its entry here (one dict per id); the
+integrator merges the entries.  Use :func:`make_controller` rather than the dicts'
+factories directly: it checks the role and names what is missing.
+"""
+from __future__ import annotations
+
+import copy
+
+from agents.open_loop import drive_to_action
+from vibrogym.validation import choice, invalid
+
+__all__ = ["CONTROLLERS", "ROLES", "DEFAULT_SMOKE_KWARGS", "make_controller", "constants",
+           "spec", "smoke_kwargs", "registered"]
+
+ROLES = ("reference", "oracle")
+
+# gymnasium.make keywords of a tiny task for tests / --quick: soft contacts (dt x10) and
+# five steps; a task entry's "smoke_kwargs" replace these
+DEFAULT_SMOKE_KWARGS = {"stiffness_scale": 100.0, "max_episode_steps": 5}
+# tiny versions of registered ids without a controller entry
+SMOKE_ONLY = {
+    # a short recirculating trough with 12 particles (tests/test_env.py SMALL_THROUGHPUT)
+    "VibroConveyorThroughput-v0": {"scene": "paper", "stiffness_scale": 100.0,
+                                   "control_interval": 0.02, "flat_ratio": 0.81,
+                                   "scene_overrides": {"n_particles": 12, "trough_length": 0.06,
+                                                       "fill_width": 0.04},
+                                   "max_episode_steps": 5},
+}
+
+
+def _at_100hz(*amplitudes_m) -> list:
+    """Constant actions of the given amplitudes (m) at 100 Hz on the default action box."""
+    return [[round(float(v), 6) for v in drive_to_action(a, 100.0)[0]] for a in amplitudes_m]
+
+
+# --------------------------------------------------------------- VibroConveyor-v0
+# SIMC gains of docs/agents.md, the J_ref of vibrogym.benchmark.REFERENCES
+CONVEYOR_PI_GAINS = {"kc": 1.12e-3, "tau_i": 0.056, "frequency": 100.0}
+# spec of the setpoint task (a choice of this module, not a measurement): mean tracking
+# error over the episode, start-up included, at most 20 % of the default 0.04 m/s setpoint
+CONVEYOR_TRACKING_SPEC = 0.008       # m/s
+
+
+def _conveyor_reference(env_id, difficulty, plant_split):
+    from agents.pi_controller import PIController
+    return PIController(**CONVEYOR_PI_GAINS)
+
+
+def _conveyor_spec(metrics: dict):
+    err = metrics.get("tracking_error")
+    if err is None:
+        return False, "no tracking_error metric"
+    return bool(err <= CONVEYOR_TRACKING_SPEC), (
+        f"mean |V_m - setpoint| = {1e3 * err:.2f} mm/s (spec <= "
+        f"{1e3 * CONVEYOR_TRACKING_SPEC:g} mm/s)")
+
+
+# --------------------------------------------------------------- VibroFeedRate-v0
+def _feed_rate_reference(env_id, difficulty, plant_split):
+    from agents.feed_rate_pi import FeedRatePI
+    return FeedRatePI()
+
+
+def _feed_rate_oracle(env_id, difficulty, plant_split):
+    raise NotImplementedError(
+        "the VibroFeedRate-v0 oracle is not written yet: it is the reference (FeedRatePI) "
+        "given the true plant's lookup (the episode's material, incline and lot changes, "
+        "read from env.unwrapped); the feed-rate task's helper adds it to "
+        "agents/task_controllers.py")
+
+
+CONTROLLERS: dict[str, dict] = {
+    "VibroConveyor-v0": {
+        "reference": _conveyor_reference,
+        "oracle": None,          # none yet: the entry task has no oracle of issue 15
+        # 0.03 .. 0.2 mm at 100 Hz (0.1 mm is the paper's point)
+        "constants": _at_100hz(3e-5, 5e-5, 7e-5, 1e-4, 1.5e-4, 2e-4),
+        "spec": _conveyor_spec,
+        "smoke_kwargs": {"n_particles": 8, "stiffness_scale": 100.0, "control_interval": 0.02,
+                         "max_episode_steps": 5},
+    },
+    "VibroFeedRate-v0": {
+        "reference": _feed_rate_reference,
+        "oracle": _feed_rate_oracle,
+        # the lookup amplitudes of 21, 42, 64, 88, 112, 136 g/s (agents/feed_rate_pi.py)
+        "constants": _at_100hz(4.5e-5, 6e-5, 8e-5, 1e-4, 1.2e-4, 1.5e-4),
+        "spec": None,            # the feed-rate helper defines it (linearity, repeatability)
+        # a tiny soft feeder (tests/test_feed_rate.py): 60 particles, a 0.1 m trough
+        "smoke_kwargs": {"stiffness_scale": 100.0, "control_interval": 0.05,
+                         "scene_overrides": {"n_particles": 60, "trough_length": 0.1},
+                         "feed_rate": {"horizon": 2.0, "step_every": (0.5, 1.0),
+                                       "blockage_duration": 0.3},
+                         "max_episode_steps": 5},
+    },
+}
+
+
+def registered() -> tuple:
+    """The env ids with an entry."""
+    return tuple(CONTROLLERS)
+
+
+def _entry(env_id: str) -> dict:
+    if env_id not in CONTROLLERS:
+        invalid("env_id", env_id, "an env id of agents/task_controllers.CONTROLLERS ("
+                + ", ".join(CONTROLLERS) + ")")
+    return CONTROLLERS[env_id]
+
+
+def make_controller(env_id: str, role: str, difficulty=None, plant_split=None):
+    """The ``role`` ("reference" | "oracle") controller of ``env_id`` for that level and
+    split.  Raises ``NotImplementedError`` when the task has no such controller (yet)."""
+    choice("role", role, ROLES)
+    factory = _entry(env_id).get(role)
+    if factory is None:
+        raise NotImplementedError(f"{env_id} has no {role} controller registered in "
+                                  "agents/task_controllers.py")
+    return factory(env_id, difficulty, plant_split)
+
+
+def constants(env_id: str) -> list:
+    """The constant actions of ``env_id`` for the best-constant search."""
+    return [list(map(float, a)) for a in _entry(env_id).get("constants", ())]
+
+
+def spec(env_id: str):
+    """The task's spec function ``fn(metrics) -> (met, text)`` or None."""
+    return _entry(env_id).get("spec")
+
+
+def smoke_kwargs(env_id: str) -> dict:
+    """``gymnasium.make`` keywords of a tiny version of ``env_id`` (any registered id)."""
+    if env_id in CONTROLLERS and "smoke_kwargs" in CONTROLLERS[env_id]:
+        return copy.deepcopy(CONTROLLERS[env_id]["smoke_kwargs"])
+    return copy.deepcopy(SMOKE_ONLY.get(env_id, DEFAULT_SMOKE_KWARGS))
