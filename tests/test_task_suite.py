@@ -259,3 +259,16 @@ def test_tasks_report_quick_is_resumable_and_matches_evaluate(tmp_path):
     assert again.returncode == 0, again.stderr[-3000:]
     assert data.read_text().splitlines() == lines           # nothing re-evaluated
     assert json.loads(js.read_text())["tasks"][0]["J"] == summary["J"]
+
+
+def test_task_gif_quick_writes_a_small_looping_gif(tmp_path):
+    from PIL import Image
+    env_id = "VibroConveyor-v0"
+    res = subprocess.run([sys.executable, "benchmarks/task_gifs.py", "--task", env_id, "--quick",
+                          "--out", str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    path = tmp_path / f"tasks_{env_id}.gif"
+    im = Image.open(path)
+    assert im.format == "GIF" and im.n_frames == 3 and im.info["loop"] == 0
+    assert im.size == (320, 160 + 16) and path.stat().st_size < 1_000_000
