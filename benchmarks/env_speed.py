@@ -2,6 +2,8 @@
 
     python benchmarks/env_speed.py [--seconds 5] [--markdown out.md]
     python benchmarks/env_speed.py --feeder [--seconds 10] [--markdown out.md]
+    python benchmarks/env_speed.py --all [--seconds 10]           # every task: docs/speed.md
+    python benchmarks/env_speed.py --task VibroFeedRate-v0 [--task ...]
 
 Measured with ``gymnasium.utils.performance`` on ``VibroConveyor-v0`` (the
 default periodic bed of 40 paper particles, 0.05 s control interval):
@@ -19,12 +21,21 @@ the same bed (``Simulation.step`` after 1 s at the paper drive) at the env's ``f
 fidelity and at paper stiffness.  Particle-steps count the particles in the trough
 (inactive reservoir particles cost next to nothing): for the envs the sum over steps of
 ``info["n_active"]`` times the DEM steps per interval, so it includes all Python overhead.
+
+``--task ID`` (repeatable) / ``--all`` (every id of ``vibrogym.env.registration.ENV_IDS``):
+each task with its defaults (``gymnasium.make(id)``: its scene, fidelity, control
+interval, obs mode, difficulty), random actions, as the single env and the native
+vector env N = 16 on 2 numba threads (``gymnasium.utils.performance``, after a warm-up
+that compiles and settles the piles), against the issue-15 target of >= 100 env-steps/s
+in the vector env; also the mean active particles, dt and DEM steps per step.  The
+table goes to the ``task-speed`` block of ``docs/speed.md`` (``--markdown`` another file).
 """
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numba as nb
@@ -33,6 +44,7 @@ from gymnasium.utils.performance import benchmark_step, benchmark_vector_step
 import vibrogym  # noqa: F401
 
 ENV_ID = "vibrogym:VibroConveyor-v0"
+ROOT_DOCS = Path(__file__).resolve().parents[1] / "docs"
 SETTINGS = {"fast": {"fidelity": "fast"}, "paper": {"fidelity": "paper"}}
 
 
@@ -176,12 +188,77 @@ def main_feeder(args):
     return 0
 
 
+def task_speed(env_id, seconds, n=16, threads=2):
+    """(single env-steps/s, vector N=n env-steps/s, mean active particles, dt, DEM steps per
+    env step) of ``env_id`` with its defaults, random actions."""
+    import numpy as np
+    nb.set_num_threads(min(threads, nb.config.NUMBA_NUM_THREADS))
+    env = gym.make(env_id)
+    warm(env)
+    single_rate = benchmark_step(env, target_duration=seconds, seed=0)
+    active = []
+    env.reset(seed=0)
+    for _ in range(5):
+        *_, term, trunc, info = env.step(env.action_space.sample())
+        active.append(info["n_active"])
+        if term or trunc:
+            env.reset()
+    u = env.unwrapped
+    dt, k = u.sim.dt, u.steps_per_interval
+    env.close()
+    venv = gym.make_vec(env_id, num_envs=n)
+    warm(venv)
+    vector_rate = benchmark_vector_step(venv, target_duration=seconds, seed=0)
+    venv.close()
+    return single_rate, vector_rate, float(np.mean(active)), dt, k
+
+
+def main_tasks(args):
+    import os
+    from vibrogym.env.registration import ENV_IDS
+    from vibrogym.studies.docs_blocks import replace_block
+    ids = list(ENV_IDS) if args.all else args.task
+    unknown = [i for i in ids if i not in ENV_IDS]
+    if unknown:
+        raise SystemExit(f"env_speed.py: error: --task {unknown[0]!r} is not one of "
+                         + ", ".join(ENV_IDS))
+    rows = []
+    for env_id in ids:
+        t0 = time.perf_counter()
+        single_rate, vec_rate, active, dt, k = task_speed(env_id, args.seconds)
+        rows.append((env_id, single_rate, vec_rate, active, dt, k))
+        print(f"{env_id:28s} single {single_rate:7.1f}  vector N=16 {vec_rate:7.1f} env-steps/s "
+              f"({active:.0f} active, dt {dt:.3g} s, {k} DEM steps/step; "
+              f"{time.perf_counter() - t0:.0f} s)", flush=True)
+    load = os.getloadavg()
+    table = ["| task | single env (env-steps/s) | native vector env N=16, 2 threads (env-steps/s) "
+             "| >= 100 | active particles | dt (s) | DEM steps per env step |",
+             "|---|---|---|---|---|---|---|"]
+    table += [f"| `{a}` | {b:.1f} | {c:.1f} | {'yes' if c >= 100 else 'no'} | {d:.0f} | "
+              f"{e:.3g} | {f} |" for a, b, c, d, e, f in rows]
+    text = "\n".join(table) + (
+        f"\n\n`python benchmarks/env_speed.py {' '.join(args.argv)}` "
+        f"({time.strftime('%Y-%m-%d', time.gmtime())}; {args.seconds:g} s timing window per "
+        f"case; load average at the end {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} "
+        f"(1 / 5 / 15 min) on {os.cpu_count()} cores: the machine is shared, so these are "
+        "lower bounds).")
+    replace_block(args.markdown or ROOT_DOCS / "speed.md", "task-speed", text)
+    print(text)
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0, help="timing window per case (s)")
     parser.add_argument("--markdown", default=None, help="write the table to this file")
     parser.add_argument("--feeder", action="store_true", help="the feeder plant scene")
+    parser.add_argument("--task", action="append", default=None,
+                        help="a registered task id (repeatable): single and vector N=16")
+    parser.add_argument("--all", action="store_true", help="every registered task")
     args = parser.parse_args(argv)
+    args.argv = sys.argv[1:] if argv is None else list(argv)
+    if args.task or args.all:
+        return main_tasks(args)
     if args.feeder:
         return main_feeder(args)
     rows = []
