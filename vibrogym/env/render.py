@@ -218,7 +218,10 @@ class HumanViewer:
         import matplotlib.pyplot as plt
         if self.fig is None or not plt.fignum_exists(self.fig.number):
             h, w = frame.shape[:2]
-            self.fig = plt.figure(self.title, figsize=(w / 100.0, h / 100.0), dpi=100)
+            self.fig = plt.figure(figsize=(w / 100.0, h / 100.0), dpi=100)   # one per viewer
+            manager = getattr(self.fig.canvas, "manager", None)
+            if manager is not None:
+                manager.set_window_title(self.title)
             ax = self.fig.add_axes((0.0, 0.0, 1.0, 1.0))
             ax.set_axis_off()
             self.image = ax.imshow(frame, interpolation="nearest")
