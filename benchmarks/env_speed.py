@@ -232,7 +232,7 @@ def main_tasks(args):
               f"{time.perf_counter() - t0:.0f} s)", flush=True)
     load = os.getloadavg()
     table = ["| task | single env (env-steps/s) | native vector env N=16, 2 threads (env-steps/s) "
-             "| >= 100 | active particles | dt (s) | DEM steps per env step |",
+             "| >= 100 | active particles (first 5 steps) | dt (s) | DEM steps per env step |",
              "|---|---|---|---|---|---|---|"]
     table += [f"| `{a}` | {b:.1f} | {c:.1f} | {'yes' if c >= 100 else 'no'} | {d:.0f} | "
               f"{e:.3g} | {f} |" for a, b, c, d, e, f in rows]
