@@ -201,7 +201,7 @@ def test_drive_limits_scale_the_amplitude_and_are_reported():
     (dict(randomize={"density": (1, 2)}), "density"),
     (dict(randomize={"flat_ratio": (0.5, 1.2)}), "flat_ratio"),
     (dict(scene="no_such_scene"), "no_such_scene"),
-    (dict(render_mode="human"), "render_mode"),
+    (dict(render_mode="ansi"), "render_mode"),
     (dict(pile_cache_size=0), "pile_cache_size"),
 ])
 def test_bad_kwargs_raise_value_error_naming_them(kwargs, name):
