@@ -90,7 +90,25 @@ def _feed_rate_oracle(env_id, difficulty, plant_split):
         "agents/task_controllers.py")
 
 
+def _resonant(name):
+    def factory(env_id, difficulty, plant_split):
+        from agents import resonant_reference
+        return getattr(resonant_reference, name)(env_id, difficulty, plant_split)
+    factory.__name__ = f"resonant_{name}"
+    return factory
+
+
+def _resonant_constants() -> list:
+    from agents import resonant_reference
+    return [list(a) for a in resonant_reference.CONSTANT_ACTIONS]
+
+
 CONTROLLERS: dict[str, dict] = {
+    "VibroResonantDrive-v0": {
+        "reference": _resonant("reference"),
+        "oracle": _resonant("oracle"),
+        "constants": _resonant_constants(),
+    },
     "VibroConveyor-v0": {
         "reference": _conveyor_reference,
         "oracle": None,          # none yet: the entry task has no oracle of issue 15

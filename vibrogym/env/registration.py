@@ -1,8 +1,9 @@
 """Gymnasium registration of the conveyor environments (run on ``import vibrogym``).
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
-``VibroConveyorThroughput-v0`` (throughput) and ``VibroFeedRate-v0`` (feed-rate control,
-:mod:`vibrogym.env.feed_rate`) with their entry point, the native
+``VibroConveyorThroughput-v0`` (throughput), ``VibroFeedRate-v0`` (feed-rate control,
+:mod:`vibrogym.env.feed_rate`) and ``VibroResonantDrive-v0`` (resonant drive,
+:mod:`vibrogym.env.resonant_drive_task`) with their entry point, the native
 vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
 (:data:`REWARD_THRESHOLDS`).  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
@@ -22,18 +23,22 @@ ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
     "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
+    "VibroResonantDrive-v0": {"task": "resonant_drive", "control_interval": 0.05,
+                              "frequency_range": (80.0, 120.0)},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
-EPISODE_STEPS = {"VibroFeedRate-v0": 300}
+EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroResonantDrive-v0": 200}   # ... 200 x 0.05 s
 # per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
-# return at medium difficulty (issue 15), None until measured (benchmarks/tasks_report.py
-# measures it: docs/tasks_gates.json, "reward_threshold_measured").  VibroConveyor-v0 has
-# no difficulty levels: its value is the reference PI's return on the default
-# configuration (vibrogym.benchmark.REFERENCES, 50 evaluation episodes, docs/evaluate.md).
+# return at medium difficulty on test_interp (vibrogym.benchmark.REFERENCES; docs/tasks.md),
+# None until measured (benchmarks/tasks_report.py measures it: docs/tasks_gates.json,
+# "reward_threshold_measured").  VibroConveyor-v0 has no difficulty levels: its value is
+# the reference PI's return on the default configuration (vibrogym.benchmark.REFERENCES,
+# 50 evaluation episodes, docs/evaluate.md).
 REWARD_THRESHOLDS = {
     "VibroConveyor-v0": -7.382,
     "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
     "VibroFeedRate-v0": None,
+    "VibroResonantDrive-v0": -132.77,
 }
 
 
