@@ -4,7 +4,8 @@ Registers ``VibroConveyor-v0`` (setpoint tracking),
 ``VibroConveyorThroughput-v0`` (throughput), ``VibroFeedRate-v0`` (feed-rate control,
 :mod:`vibrogym.env.feed_rate`) and ``VibroResonantDrive-v0`` (resonant drive,
 :mod:`vibrogym.env.resonant_drive_task`) with their entry point, the native
-vector env as ``vector_entry_point`` and ``max_episode_steps``.  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
+vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
+(:data:`REWARD_THRESHOLDS`).  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
 loads no entry-point plugins).  The env module itself is imported only when an
 env is made.
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "register_envs"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "EPISODE_STEPS", "REWARD_THRESHOLDS", "register_envs"]
 
 ENTRY_POINT = "vibrogym.env.conveyor_env:VibroConveyorEnv"
 VECTOR_ENTRY_POINT = "vibrogym.env.vector_env:VibroConveyorVectorEnv"
@@ -27,9 +28,18 @@ ENV_IDS = {
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
 EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroResonantDrive-v0": 200}   # ... 200 x 0.05 s
-# reward_threshold: the classical reference's mean return at medium difficulty on test_interp
-# (vibrogym.benchmark.REFERENCES; docs/tasks.md)
-REWARD_THRESHOLDS = {"VibroResonantDrive-v0": -132.77}
+# per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
+# return at medium difficulty on test_interp (vibrogym.benchmark.REFERENCES; docs/tasks.md),
+# None until measured (benchmarks/tasks_report.py measures it: docs/tasks_gates.json,
+# "reward_threshold_measured").  VibroConveyor-v0 has no difficulty levels: its value is
+# the reference PI's return on the default configuration (vibrogym.benchmark.REFERENCES,
+# 50 evaluation episodes, docs/evaluate.md).
+REWARD_THRESHOLDS = {
+    "VibroConveyor-v0": -7.382,
+    "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
+    "VibroFeedRate-v0": None,
+    "VibroResonantDrive-v0": -132.77,
+}
 
 
 def register_envs() -> None:
