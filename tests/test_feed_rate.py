@@ -10,7 +10,12 @@ from conftest import checker_warnings
 from vibrogym.dem import layout as L
 from vibrogym.env.feed_rate import DIFFICULTY, FeedRateConfig
 from agents.feed_rate_pi import FeedRatePI
+from agents.feed_rate_reference import FeedRateOracle, FeedRateReference, warp_lookup
 from agents.open_loop import drive_to_action
+from vibrogym.benchmark import METRICS, REFERENCES, RESET_OPTIONS
+from vibrogym.control import run_episode
+from vibrogym.env.feed_rate import flow_metrics
+from vibrogym.env.piles import PILES
 
 ID = "vibrogym:VibroFeedRate-v0"
 # a tiny soft feeder: 60 particles, a 0.1 m trough; events squeezed into 2 s
@@ -36,8 +41,10 @@ def rollout(env, seed, n, rng_seed=0):
 
 def test_registration_and_spaces():
     spec = gym.spec("VibroFeedRate-v0")
-    assert spec.max_episode_steps == 300 and spec.reward_threshold is None
-    assert spec.kwargs["control_interval"] == 0.1
+    assert spec.max_episode_steps == 600
+    assert spec.kwargs["control_interval"] == 0.05
+    j_ref = REFERENCES[("VibroFeedRate-v0", "medium", "test_interp")][0]
+    assert spec.reward_threshold == pytest.approx(j_ref)
     env = make()
     u = env.unwrapped
     assert u.cfg.obs_mode == "sensors" and u.cfg.difficulty == "medium"
@@ -146,3 +153,86 @@ def test_reference_pi_tracks_a_step_better_than_a_constant_drive():
           f"MAE(t>=4s) {mae(pi, 80) * 1e3:.1f} g/s")
     assert pi.episode_return > const.episode_return
     assert mae(pi, 80) < mae(const, 80)
+
+
+def test_flow_metrics_on_a_hand_made_episode():
+    """10 s at 50 g/s (start-up 2 s, catches +-10 %), then 10 s at 100 g/s (3 s at 70 g/s,
+    then 102 g/s): every metric follows from the construction."""
+    t = (np.arange(200) + 1) * 0.1
+    sp = np.where(t <= 10.0 + 1e-9, 0.05, 0.10)
+    q = np.where(t <= 2.0 + 1e-9, 0.0, 0.05)
+    for sec, v in zip((6, 7, 8, 9), (0.055, 0.045, 0.055, 0.045)):
+        q[sec * 10 - 1] = v                     # the catches of whole seconds 6 .. 9
+    q[100:130] = 0.07
+    q[130:] = 0.102
+    m = flow_metrics(q, sp, t)
+    # held catches: 6 .. 10 s (0.055, 0.045, 0.055, 0.045, 0.05; mean 0.05) and 16 .. 20 s
+    # (all 0.102): relative deviations +-0.1 four times, zero six times
+    assert m["repeatability"] == pytest.approx(200 * np.sqrt(4 * 0.01 / 10))
+    assert m["linearity"] == pytest.approx(100 * 0.002 / 0.15)
+    assert m["settling_time"] == pytest.approx(3.1)          # 102 g/s from the step at 13.1 s
+    assert m["startup_time"] == pytest.approx(2.1)
+    err = (20 * 0.05 + 4 * 0.005 + 30 * 0.03 + 70 * 0.002) / 200
+    assert m["tracking_error"] == pytest.approx(err)
+    # registered for the benchmark, with the keys it needs and the held-out piles
+    assert set(METRICS["VibroFeedRate-v0"].record) >= {"mass_flow", "setpoint", "time"}
+    assert RESET_OPTIONS["VibroFeedRate-v0"](5) == {"pile_index": 101}
+
+
+def test_plant_split_draws_plants_and_settles_once_per_shape():
+    env = make(plant_split="train")
+    before = PILES.settles
+    shapes, frictions = set(), set()
+    for seed in range(6):
+        obs, info = env.reset(seed=seed, options={"pile_index": 0})
+        shapes.add(info["flat_ratio"])
+        frictions.add(info["friction_pw"])
+        assert env.unwrapped.sim.world.prm[L.K_MU_PW] == pytest.approx(info["friction_pw"])
+    assert shapes <= {0.81, 0.9} and len(frictions) == 6
+    assert all(0.2 <= f <= 0.3 for f in frictions)
+    assert PILES.settles - before <= len(shapes)         # one pile per shape, not per plant
+    n = PILES.settles
+    for seed in range(6):
+        env.reset(seed=seed, options={"pile_index": 0})
+    assert PILES.settles == n
+
+
+def test_warp_lookup_goes_through_the_measured_points():
+    q, a = np.array([0.01, 0.05, 0.1, 0.15]), np.array([4e-5, 6e-5, 1e-4, 1.5e-4])
+    points = [(7e-5, 0.05), (1.3e-4, 0.1)]       # the true plant needs more amplitude
+    wq, wa = warp_lookup(q, a, points)
+    for amp, flow in points:
+        assert np.interp(flow, wq, wa) == pytest.approx(amp)
+    assert np.all(np.diff(wa) > 0)
+    nq, na = warp_lookup(q, a, [(7e-5, 0.1), (1.3e-4, 0.05)])    # falling: nominal kept
+    assert np.array_equal(na, a)
+
+
+@pytest.mark.parametrize("split", [None, "test_interp"])
+def test_reference_and_oracle_beat_a_constant_drive(split):
+    """On the nominal plant and on a held-out plant, with a lot change, a blockage and a
+    tare: the reference and the oracle (lookup measured on copies of the true plant, one
+    per material) track a setpoint step better than a constant drive."""
+    opts = dict(schedule="step", setpoint=0.05, setpoint_step=0.1, setpoint_step_time=3.0)
+    env = make(max_episode_steps=120, plant_split=split,
+               feed_rate=dict(horizon=6.0, lot_changes=1, blockages=1, tares=1,
+                              blockage_duration=0.3))
+    cfg = env.unwrapped.cfg
+    a_const = float(np.interp(0.075, FeedRateReference().lookup_q, FeedRateReference().lookup_a))
+    act, _ = drive_to_action(a_const, 100.0, cfg.amplitude_range, cfg.frequency_range)
+    keys = ("mass_flow", "setpoint", "lot")
+    const = run_episode(env, lambda obs: act, seed=2, options=opts, record=keys)
+    oracle = FeedRateOracle(measure_time=3.0, measure_from=1.5)
+    eps = {name: run_episode(env, ctrl, seed=2, options=opts, record=keys)
+           for name, ctrl in (("reference", FeedRateReference()), ("oracle", oracle))}
+    assert len(oracle.lookups) == 2 and oracle.measured_flows.shape == (2, 2)
+    assert np.all(oracle.measured_flows > 0)
+    assert oracle.lot == eps["oracle"].info["lot"][-1] == 1      # switched to the lot's lookup
+
+    def mae(ep, k0=60):
+        return float(np.mean(np.abs(ep.info["mass_flow"] - ep.info["setpoint"])[k0:]))
+    print(split, {k: (round(e.episode_return, 2), round(mae(e) * 1e3, 1)) for k, e in
+                  {"constant": const, **eps}.items()})
+    for ep in eps.values():
+        assert ep.episode_return > const.episode_return
+        assert mae(ep) < mae(const)

@@ -328,3 +328,8 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
         std_return=float(returns.std()), metrics=means, episode_metrics=per,
         reference=ref, score=None if ref is None else score(mean_ret, ref),
         policy=repr(ctrl), env_kwargs=kwargs, wall_time_s=wall)
+
+
+# task modules' metrics, evaluation piles and reference returns (issue 15)
+from .env import feed_rate as _feed_rate  # noqa: E402
+_feed_rate.register_benchmark()

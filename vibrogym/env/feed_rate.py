@@ -47,7 +47,8 @@ from ..dem import layout as L
 from ..plant import ScaleConfig
 from .task import effort
 
-__all__ = ["FeedRateConfig", "FeedRateTask", "DIFFICULTY", "FLOW_RANGE"]
+__all__ = ["FeedRateConfig", "FeedRateTask", "DIFFICULTY", "FLOW_RANGE", "flow_metrics",
+           "register_benchmark"]
 
 # setpoints the default feeder (envs/feeder.toml, 100 Hz) reaches: 24 g/s at a = 0.076 mm,
 # 123 g/s at 0.132 mm, 166 g/s at 0.188 mm (docs/tasks.md); the range leaves headroom
@@ -88,7 +89,7 @@ class FeedRateConfig:
                                          # below this fraction of it (0 = never)
 
     # plugin attributes (vibrogym.env.plugins)
-    DEFAULT_SCENE = "feeder"
+    DEFAULT_SCENE = "feed_rate"
     DEFAULT_OBS_MODE = "sensors"
     RESET_OPTIONS = ("disturbances",)
     PRIVILEGED_NAMES = ("setpoint", "mass_flow")
@@ -301,3 +302,84 @@ class FeedRateTask:
 
 
 FeedRateConfig.TASK_CLASS = FeedRateTask
+
+
+# ------------------------------------------------------------------ physical metrics
+SETTLE_BAND = 0.15        # settled: the 1 s flow within +-15 % of the setpoint ...
+SETTLE_HOLD = 2.0         # s, ... for this long (or to the segment's end)
+CATCH_AFTER = 5.0         # s after a setpoint change: catches from here on are "held setpoint"
+METRIC_KEYS = ("mass_flow", "setpoint", "time")
+
+
+def _segments(setpoint) -> list:
+    """(start, stop) step indices of the runs of one setpoint."""
+    sp = np.asarray(setpoint, dtype=float)
+    cuts = [0] + [int(i) + 1 for i in np.flatnonzero(np.diff(sp) != 0)] + [sp.size]
+    return list(zip(cuts[:-1], cuts[1:]))
+
+
+def flow_metrics(mass_flow, setpoint, time, flow_high=FLOW_RANGE[1]) -> dict:
+    """Physical metrics of one feed-rate episode from its per-step ``info`` values.
+
+    ``mass_flow``: Q_true, the mass discharged over the last second per second (kg/s),
+    ``setpoint`` (kg/s) and ``time`` (s, the interval ends).  A **catch** is the mass of a
+    whole second: ``mass_flow`` at the steps whose end time is a whole second.  Held
+    catches: those that end at least ``CATCH_AFTER`` + 1 s after the setpoint changed.
+
+    * ``tracking_error`` (kg/s): mean |Q_true - Q*| over the steps;
+    * ``repeatability`` (%): 2 sigma of the held catches relative to the mean catch of
+      their setpoint (pooled over the setpoints; a feeder's catch-test repeatability);
+    * ``linearity`` (% of full scale ``flow_high``): the largest |mean held catch - Q*|
+      over the setpoints;
+    * ``settling_time`` (s): mean over the setpoint changes (the episode's start is not
+      one) of the time until Q_true lies within +-``SETTLE_BAND`` of Q* for
+      ``SETTLE_HOLD`` s (or to the next change; a segment that never settles counts its
+      length);
+    * ``startup_time`` (s): the same from the episode's start.
+    NaN where there is nothing to measure (e.g. no setpoint change).
+    """
+    q = np.asarray(mass_flow, dtype=float)
+    sp = np.asarray(setpoint, dtype=float)
+    t = np.asarray(time, dtype=float)
+    dt = float(t[0]) if t.size == 1 else float(np.median(np.diff(t)))
+    whole = np.abs(t - np.round(t)) < 0.25 * dt
+    devs, biases, settles, startup = [], [], [], math.nan
+    for i, (a, b) in enumerate(_segments(sp)):
+        t0 = t[a] - dt                                  # the segment's setpoint is on from t0
+        held = [j for j in range(a, b) if whole[j] and t[j] >= t0 + CATCH_AFTER + 1.0 - 1e-9]
+        if len(held) >= 2:
+            c = q[held]
+            devs.extend(c / c.mean() - 1.0)
+            biases.append(abs(c.mean() - sp[a]))
+        inside = np.abs(q[a:b] - sp[a]) <= SETTLE_BAND * sp[a]
+        n_hold = max(1, int(round(SETTLE_HOLD / dt)))
+        settle = t[b - 1] - t0
+        for j in range(b - a):
+            run = inside[j:j + n_hold]
+            if run.all():
+                settle = t[a + j] - t0
+                break
+        if i == 0:
+            startup = settle
+        else:
+            settles.append(settle)
+    nan = math.nan
+    return {"tracking_error": float(np.mean(np.abs(q - sp))) if q.size else nan,
+            "repeatability": float(200.0 * np.std(devs)) if len(devs) >= 2 else nan,
+            "linearity": float(100.0 * max(biases) / flow_high) if biases else nan,
+            "settling_time": float(np.mean(settles)) if settles else nan,
+            "startup_time": float(startup)}
+
+
+def register_benchmark() -> None:
+    """Metrics, evaluation piles and reference returns of VibroFeedRate-v0 in
+    :mod:`vibrogym.benchmark` (which imports this module at its end)."""
+    from .. import benchmark as B
+
+    @B.register_metrics("VibroFeedRate-v0", record=METRIC_KEYS)
+    def feed_rate_metrics(episode) -> dict:
+        """:func:`flow_metrics` of the episode, and the drive use."""
+        return {**flow_metrics(episode.info["mass_flow"], episode.info["setpoint"],
+                               episode.info["time"]), **B.drive_metrics(episode)}
+
+    B.RESET_OPTIONS["VibroFeedRate-v0"] = lambda k: {"pile_index": 100 + k % 4}

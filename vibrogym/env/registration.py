@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "register_envs"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "EPISODE_STEPS", "REWARD_THRESHOLDS", "register_envs"]
 
 ENTRY_POINT = "vibrogym.env.conveyor_env:VibroConveyorEnv"
 VECTOR_ENTRY_POINT = "vibrogym.env.vector_env:VibroConveyorVectorEnv"
@@ -20,10 +20,13 @@ MAX_EPISODE_STEPS = 100          # 5 s simulated at the default control interval
 ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
-    "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
+    "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.05},
 }
-# per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
-EPISODE_STEPS = {"VibroFeedRate-v0": 300}
+# per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 600 x 0.05 s = 30 s
+EPISODE_STEPS = {"VibroFeedRate-v0": 600}
+# per-id reward_threshold: the classical reference's mean return at medium difficulty
+# (vibrogym.benchmark.REFERENCES; docs/tasks.md)
+REWARD_THRESHOLDS = {"VibroFeedRate-v0": None}
 
 
 def register_envs() -> None:
@@ -32,6 +35,7 @@ def register_envs() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
                      max_episode_steps=EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS),
+                     reward_threshold=REWARD_THRESHOLDS.get(env_id),
                      kwargs=dict(kwargs))
 
 
