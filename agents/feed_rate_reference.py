@@ -32,11 +32,10 @@ __all__ = ["FeedRateReference", "FeedRateOracle", "FEED_RATE_LOOKUP", "measure_f
            "warp_lookup", "make_reference", "make_oracle"]
 
 # envs/feed_rate.toml (fast preset), 100 Hz, 30 deg, nominal material (p = 0.81, mu_pw = 0.25,
-# horizontal): steady discharge (kg/s) at amplitude (m), mean over 6-16 s of a constant drive,
-# seed 0, hopper topped up (benchmarks/feed_rate_report.py lookup; docs/tasks.md)
-FEED_RATE_LOOKUP = ((0.0030, 3.0e-5), (0.0212, 4.5e-5), (0.0419, 6.0e-5), (0.0505, 7.0e-5),
-                    (0.0636, 8.0e-5), (0.0787, 9.0e-5), (0.0878, 1.0e-4), (0.1115, 1.2e-4),
-                    (0.1358, 1.5e-4), (0.1731, 2.0e-4))
+# horizontal): steady discharge (kg/s) at amplitude (m), the mean over 6-16 s of a constant
+# drive, seed 0, pile 0, hopper topped up (1 s means scatter by 5-9 g/s; docs/tasks.md)
+FEED_RATE_LOOKUP = ((0.0242, 4.0e-5), (0.0333, 5.0e-5), (0.0430, 6.0e-5), (0.0684, 8.0e-5),
+                    (0.0963, 1.0e-4), (0.1260, 1.2e-4), (0.1526, 1.5e-4), (0.1841, 2.0e-4))
 
 
 class FeedRateReference(FeedRatePI):

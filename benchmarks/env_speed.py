@@ -2,6 +2,7 @@
 
     python benchmarks/env_speed.py [--seconds 5] [--markdown out.md]
     python benchmarks/env_speed.py --feeder [--seconds 10] [--markdown out.md]
+    python benchmarks/env_speed.py --feed-rate [--seconds 10] [--markdown out.md]
 
 Measured with ``gymnasium.utils.performance`` on ``VibroConveyor-v0`` (the
 default periodic bed of 40 paper particles, 0.05 s control interval):
@@ -16,7 +17,9 @@ trough, open end over the discharge scale, 200 particles of p = 0.81, docs/hoppe
 single env and native vector env N = 16, in both observation modes, random actions
 with the hopper refilled every 20 steps (so it never runs dry), and the kernel alone on
 the same bed (``Simulation.step`` after 1 s at the paper drive) at the env's ``fast``
-fidelity and at paper stiffness.  Particle-steps count the particles in the trough
+fidelity and at paper stiffness.  ``--feed-rate``: ``VibroFeedRate-v0`` as registered
+(scene ``feed_rate``: the feeder on a 0.12 m trough, 0.05 s interval, sensors, medium),
+single env and native vector env N = 16, random actions (the task tops the hopper up).  Particle-steps count the particles in the trough
 (inactive reservoir particles cost next to nothing): for the envs the sum over steps of
 ``info["n_active"]`` times the DEM steps per interval, so it includes all Python overhead.
 """
@@ -88,13 +91,14 @@ FEEDER_ID = "vibrogym:VibroConveyor-v0"
 PAPER_DRIVE = (1e-4, 100.0, 30.0)
 
 
-def feeder_env(n, seconds, obs_mode, threads=2):
+def feeder_env(n, seconds, obs_mode, threads=2, env_id=FEEDER_ID, **kw):
     """env-steps/s and particle-steps/s of the feeder env (n = 1: single env, else the
-    native vector env with n sub-envs on ``threads`` numba threads)."""
+    native vector env with n sub-envs on ``threads`` numba threads); ``kw``: gym.make
+    keywords (default: the feeder scene in ``obs_mode``)."""
     import numpy as np
     nb.set_num_threads(min(threads, nb.config.NUMBA_NUM_THREADS))
-    kw = dict(scene="feeder", obs_mode=obs_mode)
-    env = gym.make(FEEDER_ID, **kw) if n == 1 else gym.make_vec(FEEDER_ID, num_envs=n, **kw)
+    kw = kw or dict(scene="feeder", obs_mode=obs_mode)
+    env = gym.make(env_id, **kw) if n == 1 else gym.make_vec(env_id, num_envs=n, **kw)
     subs = [env.unwrapped] if n == 1 else env.unwrapped.envs
     warm(env)
     env.reset(seed=0)
@@ -176,12 +180,37 @@ def main_feeder(args):
     return 0
 
 
+def main_feed_rate(args):
+    import os
+    rows = []
+    for n in (1, 16):
+        rate, ps, dt, k = feeder_env(n, args.seconds, None, env_id="vibrogym:VibroFeedRate-v0",
+                                     difficulty="medium")
+        name = "single env" if n == 1 else f"native vector env N={n} (2 threads)"
+        rows.append((f"VibroFeedRate-v0 {name} (fast, dt = {dt:.3g} s, {k} DEM steps/step)",
+                     rate, ps))
+        print(rows[-1], flush=True)
+    load = os.getloadavg()
+    table = ["| case | env-steps/s | particle-steps/s |", "|---|---|---|"]
+    table += [f"| {a} | {b:.1f} | {c:.3g} |" for a, b, c in rows]
+    text = "\n".join(table) + f"\n\nLoad average at the end: {load[0]:.2f} / {load[1]:.2f} / " \
+        f"{load[2]:.2f} (1 / 5 / 15 min) on {os.cpu_count()} cores.\n"
+    if args.markdown:
+        with open(args.markdown, "w") as fh:
+            fh.write(text)
+    print(text)
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=5.0, help="timing window per case (s)")
     parser.add_argument("--markdown", default=None, help="write the table to this file")
     parser.add_argument("--feeder", action="store_true", help="the feeder plant scene")
+    parser.add_argument("--feed-rate", action="store_true", help="VibroFeedRate-v0")
     args = parser.parse_args(argv)
+    if args.feed_rate:
+        return main_feed_rate(args)
     if args.feeder:
         return main_feeder(args)
     rows = []

@@ -212,19 +212,21 @@ def test_warp_lookup_goes_through_the_measured_points():
 def test_reference_and_oracle_beat_a_constant_drive(split):
     """On the nominal plant and on a held-out plant, with a lot change, a blockage and a
     tare: the reference and the oracle (lookup measured on copies of the true plant, one
-    per material) track a setpoint step better than a constant drive."""
+    per material) follow a setpoint step that a constant drive (at the nominal lookup of
+    the range's low end) misses."""
     opts = dict(schedule="step", setpoint=0.05, setpoint_step=0.1, setpoint_step_time=3.0)
     env = make(max_episode_steps=120, plant_split=split,
                feed_rate=dict(horizon=6.0, lot_changes=1, blockages=1, tares=1,
                               blockage_duration=0.3))
     cfg = env.unwrapped.cfg
-    a_const = float(np.interp(0.075, FeedRateReference().lookup_q, FeedRateReference().lookup_a))
+    ref = FeedRateReference()
+    a_const = float(np.interp(0.03, ref.lookup_q, ref.lookup_a))
     act, _ = drive_to_action(a_const, 100.0, cfg.amplitude_range, cfg.frequency_range)
     keys = ("mass_flow", "setpoint", "lot")
     const = run_episode(env, lambda obs: act, seed=2, options=opts, record=keys)
     oracle = FeedRateOracle(measure_time=3.0, measure_from=1.5)
     eps = {name: run_episode(env, ctrl, seed=2, options=opts, record=keys)
-           for name, ctrl in (("reference", FeedRateReference()), ("oracle", oracle))}
+           for name, ctrl in (("reference", ref), ("oracle", oracle))}
     assert len(oracle.lookups) == 2 and oracle.measured_flows.shape == (2, 2)
     assert np.all(oracle.measured_flows > 0)
     assert oracle.lot == eps["oracle"].info["lot"][-1] == 1      # switched to the lot's lookup

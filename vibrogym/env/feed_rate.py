@@ -15,7 +15,7 @@ shell (single and native vector env alike) calls, when the object has them,
   due in this interval (lot change, blockage and its end, tare) to the running
   simulation / scale, and tops the hopper up when it runs low (``refill_level``; a
   refill of the mass balance, ``info["refilled"]`` particles; the plant would otherwise
-  run dry: the default feeder's 200 particles are 1.15 kg, 13 s at 90 g/s);
+  run dry: the task's 200 particles are 1.15 kg, 13 s at 90 g/s);
 * ``task.reward(env, throughput, setpoint, cmd, span)`` in ``finish_step`` instead of
   :func:`vibrogym.env.task.reward`, returning ``(reward, terms)``; ``terms`` go into
   ``info``;
@@ -31,7 +31,13 @@ m / (``blockage_fraction`` * high end of ``flow_range``)), a bridge over the out
 does *not* lower the gate: the API would allow writing ``K_INLET_GATE_H``, but an instant
 lower gate lands on the particles under it and the step goes unstable (overlap > 25 %
 of b, seen on the soft test feeder), so a lower gate is per episode only
-(``scene_overrides={"gate_height": ...}``).  SI units (kg, s, m).
+(``scene_overrides={"gate_height": ...}``).
+
+**Physical metrics** (:func:`flow_metrics`, registered with :mod:`vibrogym.benchmark` by
+:func:`register_benchmark`, which that module calls at its end): tracking error,
+repeatability (2 sigma of 1 s catches at a held setpoint), linearity, settling and
+start-up time; the evaluation's held-out piles (``pile_index`` 100 + k % 4) and the
+reference returns are registered there too.  SI units (kg, s, m).
 """
 from __future__ import annotations
 
@@ -50,8 +56,8 @@ from .task import effort
 __all__ = ["FeedRateConfig", "FeedRateTask", "DIFFICULTY", "FLOW_RANGE", "flow_metrics",
            "register_benchmark"]
 
-# setpoints the default feeder (envs/feeder.toml, 100 Hz) reaches: 24 g/s at a = 0.076 mm,
-# 123 g/s at 0.132 mm, 166 g/s at 0.188 mm (docs/tasks.md); the range leaves headroom
+# setpoints the task's feeder (envs/feed_rate.toml, 100 Hz) reaches: 33 g/s at a = 0.05 mm,
+# 126 g/s at 0.12 mm, 153 g/s at 0.15 mm, 184 g/s at 0.2 mm (docs/tasks.md)
 FLOW_RANGE = (0.03, 0.15)        # kg/s
 
 # difficulty -> scale lag (s), scale noise (kg), lot changes, their relative size,
@@ -158,7 +164,7 @@ class FeedRateConfig:
         """The mass flow is what leaves over an open right end."""
         if scene.right_end != "open":
             V.invalid("scene", scene.name, "a scene with right_end = 'open' for task='feed_rate' "
-                      "(the mass flow is what leaves over the open end, e.g. scene='feeder')")
+                      "(the mass flow is what leaves over the open end, e.g. scene='feed_rate')")
 
     def plant_params(self, split, rng) -> dict:
         """No task-specific plant parameters beyond the shared split (plant_split.py)."""
