@@ -43,8 +43,11 @@ def test_registration_and_spaces():
     spec = gym.spec("VibroFeedRate-v0")
     assert spec.max_episode_steps == 600
     assert spec.kwargs["control_interval"] == 0.05
-    j_ref = REFERENCES[("VibroFeedRate-v0", "medium", "test_interp")][0]
-    assert spec.reward_threshold == pytest.approx(j_ref)
+    ref = REFERENCES.get(("VibroFeedRate-v0", "medium", "test_interp"))   # J_ref, J_random
+    if ref is None:
+        assert spec.reward_threshold is None
+    else:
+        assert spec.reward_threshold == pytest.approx(ref[0])
     env = make()
     u = env.unwrapped
     assert u.cfg.obs_mode == "sensors" and u.cfg.difficulty == "medium"
