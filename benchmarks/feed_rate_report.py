@@ -60,7 +60,11 @@ def run_batch(jobs, make_kwargs, record=B.METRICS[ENV_ID].record) -> list:
                     "reset_info": info, "terminated": False})
     batch = BatchSimulation([e.sim for e in envs])
     live = np.ones(len(jobs), dtype=bool)
-    for _k in range(spec.max_episode_steps):
+    t0 = time.perf_counter()
+    for k in range(spec.max_episode_steps):
+        if k % 60 == 0:
+            print(f"step {k}/{spec.max_episode_steps} of {len(jobs)} episodes, "
+                  f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
         pending = {}
         todo = np.zeros(len(jobs), dtype=np.int64)
         for i in np.flatnonzero(live):
