@@ -100,13 +100,14 @@ FEEDER_ID = "vibrogym:VibroConveyor-v0"
 PAPER_DRIVE = (1e-4, 100.0, 30.0)
 
 
-def feeder_env(n, seconds, obs_mode, threads=2):
+def feeder_env(n, seconds, obs_mode, threads=2, env_id=FEEDER_ID, **kw):
     """env-steps/s and particle-steps/s of the feeder env (n = 1: single env, else the
-    native vector env with n sub-envs on ``threads`` numba threads)."""
+    native vector env with n sub-envs on ``threads`` numba threads); ``kw``: gym.make
+    keywords (default: the feeder scene in ``obs_mode``)."""
     import numpy as np
     nb.set_num_threads(min(threads, nb.config.NUMBA_NUM_THREADS))
-    kw = dict(scene="feeder", obs_mode=obs_mode)
-    env = gym.make(FEEDER_ID, **kw) if n == 1 else gym.make_vec(FEEDER_ID, num_envs=n, **kw)
+    kw = kw or dict(scene="feeder", obs_mode=obs_mode)
+    env = gym.make(env_id, **kw) if n == 1 else gym.make_vec(env_id, num_envs=n, **kw)
     subs = [env.unwrapped] if n == 1 else env.unwrapped.envs
     warm(env)
     env.reset(seed=0)

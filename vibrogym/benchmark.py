@@ -374,4 +374,7 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
         episode_at_bounds=tuple(d["at_bounds"] for d in drive))
 
 
+# task modules' metrics, evaluation piles and reference returns (issue 15)
 from .env import resonant_drive_task as _resonant_drive_task  # noqa: E402,F401  (its metrics)
+from .env import feed_rate as _feed_rate  # noqa: E402
+_feed_rate.register_benchmark()

@@ -22,12 +22,12 @@ MAX_EPISODE_STEPS = 100          # 5 s simulated at the default control interval
 ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
-    "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
+    "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.05},
     "VibroResonantDrive-v0": {"task": "resonant_drive", "control_interval": 0.05,
                               "frequency_range": (80.0, 120.0)},
 }
-# per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
-EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroResonantDrive-v0": 200}   # ... 200 x 0.05 s
+# per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 600 x 0.05 s = 30 s
+EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200}   # ... 200 x 0.05 s
 # per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
 # return at medium difficulty on test_interp (vibrogym.benchmark.REFERENCES; docs/tasks.md),
 # None until measured (benchmarks/tasks_report.py measures it: docs/tasks_gates.json,
