@@ -328,3 +328,6 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
         std_return=float(returns.std()), metrics=means, episode_metrics=per,
         reference=ref, score=None if ref is None else score(mean_ret, ref),
         policy=repr(ctrl), env_kwargs=kwargs, wall_time_s=wall)
+
+
+from .env import dosing  # noqa: E402,F401  (registers the metrics of VibroDosing-v0)

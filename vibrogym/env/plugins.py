@@ -34,6 +34,7 @@ __all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin"]
 
 TASK_PLUGINS = {
     "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
+    "dosing": "vibrogym.env.dosing:DosingConfig",
 }
 
 

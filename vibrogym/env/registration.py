@@ -21,9 +21,16 @@ ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
     "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
+    "VibroDosing-v0": {"task": "dosing", "control_interval": 0.05},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
-EPISODE_STEPS = {"VibroFeedRate-v0": 300}
+EPISODE_STEPS = {"VibroFeedRate-v0": 300,
+                 # VibroDosing-v0: 4 fills of at most 5 s (100 x 0.05 s) each; the env terminates
+                 # when the last fill closes, so the limit never cuts a fill short
+                 "VibroDosing-v0": 400}
+# per-id reward_threshold (Gymnasium's "solved" return): the classical reference's mean return
+# at medium difficulty (VibroDosing-v0: docs/tasks.md)
+REWARD_THRESHOLDS: dict = {}
 
 
 def register_envs() -> None:
@@ -32,7 +39,7 @@ def register_envs() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
                      max_episode_steps=EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS),
-                     kwargs=dict(kwargs))
+                     reward_threshold=REWARD_THRESHOLDS.get(env_id), kwargs=dict(kwargs))
 
 
 register_envs()
