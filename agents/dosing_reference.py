@@ -33,7 +33,7 @@ from agents.open_loop import drive_to_action, env_config
 
 # nominal doser flows (kg/s) at 100 Hz, 30 deg, p = 0.81 (envs/doser.toml, fast preset):
 # measured with a constant drive (docs/tasks.md, VibroDosing-v0)
-NOMINAL_FLOW = {6.0e-5: 0.034, 1.2e-4: 0.119, 2.0e-4: 0.240}
+NOMINAL_FLOW = {4.5e-5: 0.021, 6.0e-5: 0.034, 1.2e-4: 0.119, 2.0e-4: 0.240}
 
 
 def nominal_flow(amplitude: float) -> float:
@@ -45,8 +45,8 @@ def nominal_flow(amplitude: float) -> float:
 class DosingReference:
     """Coarse/fine feeding with automatic free-fall compensation (module docstring)."""
 
-    def __init__(self, coarse_amplitude: float = 2.0e-4, fine_amplitude: float = 6.0e-5,
-                 fine_margin: float = 0.025, ringdown: float = 0.006, learn_every: int = 1,
+    def __init__(self, coarse_amplitude: float = 1.5e-4, fine_amplitude: float = 5.0e-5,
+                 fine_margin: float = 0.04, ringdown: float = 0.006, learn_every: int = 2,
                  learn_gain: float = 0.75, frequency: float = 100.0, oracle: bool = False):
         if not 0 < fine_amplitude < coarse_amplitude:
             raise ValueError(f"fine_amplitude = {fine_amplitude!r} and coarse_amplitude = "

@@ -2,9 +2,10 @@
 naive-cut, reference and oracle returns at medium / test_interp, the reference's physical
 spec at easy / test_interp, with vibrogym.benchmark.evaluate (fixed evaluation seeds,
 held-out piles).  Resumable: each row is appended to the JSON-lines file ``--out`` and
-skipped when it is there.  ``--episodes`` (default 6) per policy, ``--constant-episodes``
-(default 1) per constant candidate (they are all far below the random policy's score
-or above it only by overfilling less; see docs/tasks.md).
+skipped when it is there.  ``--episodes`` (default 6) per controller, ``--random-episodes``
+(default 4: every random fill times out, 20 s simulated per episode) and
+``--constant-episodes`` (default 1) per constant candidate (a constant drive never cuts the
+feed: every fill but those of the "off" drive times out; docs/tasks.md).
 
     python benchmarks/dosing_gates.py --out benchmarks/data/dosing_gates.jsonl
 """
@@ -24,14 +25,32 @@ from vibrogym import benchmark as B  # noqa: E402
 ENV = "VibroDosing-v0"
 
 
-def rows(episodes: int, constant_episodes: int):
+def rows(episodes: int, constant_episodes: int, random_episodes: int):
     yield "reference_easy", D.reference(), "easy", episodes
     yield "reference", D.reference(), "medium", episodes
     yield "oracle", D.oracle(), "medium", episodes
-    yield "random", B.random_policy(seed=0), "medium", episodes
+    yield "random", B.random_policy(seed=0), "medium", random_episodes
     yield "naive_cut", D.NaiveCut(), "medium", episodes
     for c in D.CONSTANTS:
         yield f"constant {c}", B.constant_policy(c), "medium", constant_episodes
+
+
+def speed(n_envs: int = 16, steps: int = 20) -> dict:
+    """env-steps/s of the native vector env (gymnasium.make_vec, ``n_envs`` sub-envs, random
+    actions) over ``steps`` steps after a warm-up step (compile, pile cache)."""
+    import gymnasium as gym
+    import numpy as np
+    venv = gym.make_vec(ENV, num_envs=n_envs)
+    venv.reset(seed=0)
+    rng = np.random.default_rng(0)
+    venv.step(rng.uniform(-1, 1, (n_envs, 2)))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        venv.step(rng.uniform(-1, 1, (n_envs, 2)))
+    wall = time.perf_counter() - t0
+    venv.close()
+    return {"n_envs": n_envs, "steps": steps, "wall_s": wall,
+            "env_steps_per_s": n_envs * steps / wall, "load_avg_1min": os.getloadavg()[0]}
 
 
 def main(argv=None) -> int:
@@ -39,13 +58,20 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="benchmarks/data/dosing_gates.jsonl")
     ap.add_argument("--episodes", type=int, default=6)
     ap.add_argument("--constant-episodes", type=int, default=1)
+    ap.add_argument("--random-episodes", type=int, default=4)
     ap.add_argument("--split", default="test_interp")
+    ap.add_argument("--speed", action="store_true",
+                    help="only measure env-steps/s of make_vec(N=16) (20 steps, random actions)")
     args = ap.parse_args(argv)
+    if args.speed:
+        print(json.dumps(speed()), flush=True)
+        return 0
     done = set()
     if os.path.exists(args.out):
         with open(args.out) as f:
             done = {json.loads(line)["name"] for line in f if line.strip()}
-    for name, policy, difficulty, n in rows(args.episodes, args.constant_episodes):
+    for name, policy, difficulty, n in rows(args.episodes, args.constant_episodes,
+                                                   args.random_episodes):
         if name in done:
             continue
         t0 = time.perf_counter()

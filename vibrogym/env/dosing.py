@@ -228,9 +228,9 @@ class FillGate:
     :meth:`update` takes one control interval (its span in s, the interval's applied
     amplitude in m, whether the scale is still at its end) and returns None or the reason
     of the close ("settled" | "timeout").  :attr:`elapsed` is the time into the fill (s).
+    A duration counts as reached within half an interval (an interval of whole DEM steps
+    is a little shorter or longer than the control interval: 100 of them make 5 s to +-1e-3).
     """
-
-    _EPS = 1e-9
 
     def __init__(self, off_amplitude: float, off_time: float, timeout: float):
         self.off_amplitude, self.off_time, self.timeout = off_amplitude, off_time, timeout
@@ -240,9 +240,9 @@ class FillGate:
     def update(self, span: float, amplitude: float, still: bool):
         self.elapsed += span
         self.off_for = self.off_for + span if amplitude < self.off_amplitude else 0.0
-        if self.off_for >= self.off_time - self._EPS and still:
+        if self.off_for >= self.off_time - 0.5 * span and still:
             return "settled"
-        if self.elapsed >= self.timeout - self._EPS:
+        if self.elapsed >= self.timeout - 0.5 * span:
             return "timeout"
         return None
 
