@@ -32,13 +32,20 @@ FEEDER = dict(scene="feeder", stiffness_scale=100.0, control_interval=0.02,
 # the feed-rate task on that feeder: its own top-ups off (the test dumps), every event in 0.9 s
 FEED_RATE = dict(FEEDER, feed_rate=dict(refill_level=0.0, horizon=0.9, tares=2, lot_changes=1,
                                         blockages=1, blockage_duration=0.2))
+# the dosing task on a small doser: no top-ups and no fill closes in the test's 0.9 s (the test
+# dumps; closes, tares and top-ups are balanced in tests/test_dosing.py)
+DOSING = dict(scene="doser", stiffness_scale=100.0, control_interval=0.02,
+              scene_overrides=dict(n_particles=16, trough_length=0.06, fill_width=0.06,
+                                   gate_height=0.021, gate_x=0.021, hopper_head=0.0,
+                                   hopper_capacity=8, hopper_fill=8),
+              task_options=dict(refill_level=0.0, timeout=10.0))
 # (env id, kwargs, label): small configs of every id; the open end is the scale case
 CASES = [("VibroConveyor-v0", SMALL, "periodic"), ("VibroConveyor-v0", OPEN, "open"),
          ("VibroConveyorThroughput-v0", THROUGHPUT, "recirculate"),
          ("VibroConveyor-v0", FEEDER, "hopper"),
          ("VibroConveyorThroughput-v0", FEEDER, "hopper-throughput"),
-         ("VibroFeedRate-v0", FEED_RATE, "feed-rate")]
-FED = ("hopper", "hopper-throughput", "feed-rate")
+         ("VibroFeedRate-v0", FEED_RATE, "feed-rate"), ("VibroDosing-v0", DOSING, "dosing")]
+FED = ("hopper", "hopper-throughput", "feed-rate", "dosing")
 
 
 def dump_some(env, rng):
