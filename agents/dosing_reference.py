@@ -154,5 +154,7 @@ def oracle(env_id=None, difficulty=None, plant_split=None) -> DosingReference:
     return DosingReference(oracle=True)
 
 
-# constant actions searched for the best constant policy: amplitude from off to full, 100 Hz
-CONSTANTS = ([-1.0, 0.5], [-0.5, 0.5], [0.0, 0.5], [0.5, 0.5], [1.0, 0.5])
+# constant actions searched for the best constant policy: amplitude from off to full, 100 Hz,
+# finer around -0.75 (a = 5.5e-5 m, about 30 g/s: the mean target in one 5 s time-out)
+CONSTANTS = ([-1.0, 0.5], [-0.85, 0.5], [-0.8, 0.5], [-0.75, 0.5], [-0.7, 0.5], [-0.65, 0.5],
+             [-0.5, 0.5], [0.0, 0.5], [0.5, 0.5], [1.0, 0.5])

@@ -41,6 +41,8 @@ def test_registration_and_spaces():
     priv = make(obs_mode="privileged").unwrapped
     assert priv.obs_names[1:3] == ("target", "fill_mass")
     assert B.RESET_OPTIONS["VibroDosing-v0"](5) == {"pile_index": 101}
+    j_ref, j_random = B.REFERENCES[("VibroDosing-v0", "medium", "test_interp")]
+    assert spec.reward_threshold == j_ref and j_random < j_ref < 0
     assert "VibroDosing-v0" in B.METRICS
 
 

@@ -45,7 +45,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from .. import validation as V
-from ..benchmark import RESET_OPTIONS, register_metrics
+from ..benchmark import REFERENCES, RESET_OPTIONS, register_metrics
 from ..contact_params import damping_ratio
 from ..dem import layout as L
 from ..plant import ScaleConfig
@@ -417,6 +417,10 @@ DosingConfig.TASK_CLASS = DosingTask
 
 # evaluation uses held-out piles (never drawn in training: those are 0 .. pile_cache_size - 1)
 RESET_OPTIONS[ENV_ID] = lambda k: {"pile_index": 100 + k % 4}
+# (J_ref, J_random) at medium on test_interp: agents/dosing_reference.DosingReference() over 6
+# episodes (sd 7.08), random_policy(seed=0) over 4 (sd 24.1), evaluation seeds 10000..;
+# python benchmarks/dosing_gates.py (docs/tasks.md, VibroDosing-v0)
+REFERENCES[(ENV_ID, "medium", "test_interp")] = (-14.983, -246.585)
 
 
 @register_metrics(ENV_ID, record=("fill_closed", "fill_target", "fill_delivered", "fill_time",

@@ -1,7 +1,8 @@
 """Gymnasium registration of the conveyor environments (run on ``import vibrogym``).
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
-``VibroConveyorThroughput-v0`` (throughput) and ``VibroFeedRate-v0`` (feed-rate control,
+``VibroConveyorThroughput-v0`` (throughput), ``VibroDosing-v0`` (batch dosing,
+:mod:`vibrogym.env.dosing`) and ``VibroFeedRate-v0`` (feed-rate control,
 :mod:`vibrogym.env.feed_rate`) with their entry point, the native
 vector env as ``vector_entry_point`` and ``max_episode_steps``.  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
@@ -30,7 +31,7 @@ EPISODE_STEPS = {"VibroFeedRate-v0": 300,
                  "VibroDosing-v0": 400}
 # per-id reward_threshold (Gymnasium's "solved" return): the classical reference's mean return
 # at medium difficulty (VibroDosing-v0: docs/tasks.md)
-REWARD_THRESHOLDS: dict = {}
+REWARD_THRESHOLDS = {"VibroDosing-v0": -14.983}
 
 
 def register_envs() -> None:
