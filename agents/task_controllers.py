@@ -116,7 +116,35 @@ def _resonant_constants() -> list:
     return [list(a) for a in resonant_reference.CONSTANT_ACTIONS]
 
 
+def _dosing(name):
+    def factory(env_id, difficulty, plant_split):
+        from agents import dosing_reference
+        return getattr(dosing_reference, name)(env_id, difficulty, plant_split)
+    factory.__name__ = f"dosing_{name}"
+    return factory
+
+
+def _dosing_constants() -> list:
+    from agents import dosing_reference
+    return [list(c) for c in dosing_reference.CONSTANTS]
+
+
+# spec of the dosing task at easy (OIML R 61's preset limit on the mean error of fills):
+# |mean bias| <= 0.25 MPD (the metric bias_over_mpd) -- docs/tasks.md, VibroDosing-v0
+def _dosing_spec(metrics: dict):
+    bias = metrics.get("bias_over_mpd")
+    if bias is None:
+        return False, "no bias_over_mpd metric"
+    return bool(abs(bias) <= 0.25), f"mean bias = {bias:+.2f} MPD (spec |bias| <= 0.25 MPD)"
+
+
 CONTROLLERS: dict[str, dict] = {
+    "VibroDosing-v0": {
+        "reference": _dosing("reference"),
+        "oracle": _dosing("oracle"),
+        "constants": _dosing_constants(),
+        "spec": _dosing_spec,
+    },
     "VibroResonantDrive-v0": {
         "reference": _resonant("reference"),
         "oracle": _resonant("oracle"),

@@ -376,5 +376,6 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
 
 # task modules' metrics, evaluation piles and reference returns (issue 15)
 from .env import resonant_drive_task as _resonant_drive_task  # noqa: E402,F401  (its metrics)
+from .env import dosing as _dosing  # noqa: E402,F401  (registers the metrics of VibroDosing-v0)
 from .env import feed_rate as _feed_rate  # noqa: E402
 _feed_rate.register_benchmark()

@@ -36,6 +36,7 @@ __all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin"]
 TASK_PLUGINS = {
     "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
     "resonant_drive": "vibrogym.env.resonant_drive_task:ResonantDriveConfig",
+    "dosing": "vibrogym.env.dosing:DosingConfig",
 }
 
 

@@ -1,7 +1,7 @@
 """Gymnasium registration of the conveyor environments (run on ``import vibrogym``).
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
-``VibroConveyorThroughput-v0`` (throughput), ``VibroFeedRate-v0`` (feed-rate control,
+``VibroConveyorThroughput-v0`` (throughput), ``VibroDosing-v0`` (batch dosing, :mod:`vibrogym.env.dosing`), ``VibroFeedRate-v0`` (feed-rate control,
 :mod:`vibrogym.env.feed_rate`) and ``VibroResonantDrive-v0`` (resonant drive,
 :mod:`vibrogym.env.resonant_drive_task`) with their entry point, the native
 vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
@@ -25,9 +25,13 @@ ENV_IDS = {
     "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.05},
     "VibroResonantDrive-v0": {"task": "resonant_drive", "control_interval": 0.05,
                               "frequency_range": (80.0, 120.0)},
+    "VibroDosing-v0": {"task": "dosing", "control_interval": 0.05},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 600 x 0.05 s = 30 s
-EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200}   # ... 200 x 0.05 s
+EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200,   # ... 200 x 0.05 s
+                 # VibroDosing-v0: 4 fills of at most 5 s (100 x 0.05 s) each; the env terminates
+                 # when the last fill closes, so the limit never cuts a fill short
+                 "VibroDosing-v0": 400}
 # per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
 # return at medium difficulty on test_interp (vibrogym.benchmark.REFERENCES; docs/tasks.md),
 # None until measured (benchmarks/tasks_report.py measures it: docs/tasks_gates.json,
@@ -39,6 +43,7 @@ REWARD_THRESHOLDS = {
     "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
     "VibroFeedRate-v0": None,
     "VibroResonantDrive-v0": -132.77,
+    "VibroDosing-v0": -14.983,
 }
 
 
