@@ -38,7 +38,10 @@ class Scene:
     Contacts (pp = particle-particle, pw = particle-wall/floor):
       stiffness_pp, stiffness_pw (N/m, > 0); friction_pp, friction_pw (>= 0);
       restitution_pp, restitution_pw (in (0, 1]); tangential_damping gamma_t
-      (1/s, >= 0, Coulomb regularisation); normal_model ("linear" | "hertz");
+      (1/s, >= 0, Coulomb regularisation); rolling_resistance mu_r (in [0, 1), default 0 =
+      none: a torque mu_r R_r f_n against the relative spin of each contact, model A of Ai
+      et al. 2011, ``vibrogym.dem.contacts.rolling_torque``; for disks standing in for
+      non-round particles); normal_model ("linear" | "hertz");
       friction_model ("coulomb" | "cundall_strack"); tangential_stiffness_ratio
       k_t/k_n for Cundall-Strack (> 0); rotation (bool; False freezes theta);
       contact_tolerance (rad, > 0, the last accepted Newton step on the contact-normal
@@ -98,6 +101,7 @@ class Scene:
     restitution_pp: float = 0.62
     restitution_pw: float = 0.76
     tangential_damping: float = 1e4
+    rolling_resistance: float = 0.0
     normal_model: str = "linear"
     friction_model: str = "coulomb"
     rotation: bool = True
@@ -336,6 +340,7 @@ _RULES = {
     "restitution_pp": ("float", _unit, _num("in (0, 1]")),
     "restitution_pw": ("float", _unit, _num("in (0, 1]")),
     "tangential_damping": ("float", _nonneg, _num(">= 0 (1/s)")),
+    "rolling_resistance": ("float", lambda v: 0 <= v < 1, _num("in [0, 1)")),
     "normal_model": _choice(NORMAL_MODELS),
     "friction_model": _choice(FRICTION_MODELS),
     "rotation": ("bool", None, "must be a boolean (true or false)"),

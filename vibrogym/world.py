@@ -39,6 +39,7 @@ def scene_parameters(scene: Scene, dt: float | None = None) -> tuple[np.ndarray,
     prm[L.K_ZETA_PP] = damping_ratio(scene.restitution_pp)
     prm[L.K_ZETA_PW] = damping_ratio(scene.restitution_pw)
     prm[L.K_GAMMA_T] = scene.tangential_damping
+    prm[L.K_MU_ROLL] = scene.rolling_resistance
     prm[L.K_KT_RATIO] = scene.tangential_stiffness_ratio
     # trough frame: x along the floor, y normal to it; gravity points down in the lab
     prm[L.K_GX] = -scene.gravity * math.sin(alpha)

@@ -24,6 +24,23 @@ from .layout import *  # noqa: F401,F403  (row and index names)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
+def rolling_torque(mu_r, r_roll, f_n, w_rel, inv_inertia, dt):
+    """Rolling-resistance torque (N m) on body i of a contact: the directional constant
+    torque of model A in Ai et al. (2011, Powder Technol. 206, 269-282; Zhou et al. 1999,
+    Physica A 269, 536), M = -mu_r R_r f_n sign(w_rel), with w_rel = w_i - w_j (rad/s) the
+    relative spin and R_r the rolling radius (m).  Its known flaw is chatter about
+    w_rel = 0; here the torque is capped at what stops the relative spin within one step,
+    |M| <= |w_rel| / (dt * inv_inertia) (inv_inertia = the bodies' split inverse inertias
+    summed, 1/(kg m^2)), so it never reverses the spin: it only dissipates, and a body at
+    rest stays at rest while the driving torque is below mu_r R_r f_n."""
+    if f_n <= 0.0 or w_rel == 0.0 or inv_inertia <= 0.0:
+        return 0.0
+    cap = abs(w_rel) / (dt * inv_inertia)
+    m = min(mu_r * r_roll * f_n, cap)
+    return -m if w_rel > 0.0 else m
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, vjy, wj,
                   m_eff, k, zeta, c_lin, mu, rho_i, rho_j, xi, dt_spring, sm_i, si_i, sm_j, si_j,
                   q):
@@ -155,6 +172,8 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
     has_right = not periodic and right_x > 0.0
     rotation = cfg[C_ROTATION] == 1
     split = cfg[C_FRICTION] == FRICTION_COULOMB    # the implicit friction's mass splitting
+    mu_roll = prm[K_MU_ROLL] if rotation else 0.0  # rolling resistance (0: off)
+    dt = prm[K_DT]
     for i in range(n):
         if act[i] == 0.0:
             continue
@@ -205,6 +224,10 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
             state[row, i] = xi
             if ovl > 0.0:
                 touching += 1.0
+                if mu_roll > 0.0:       # a wall does not spin; R_r = the semi-major axis
+                    ctq += rolling_torque(mu_roll, r_i, cfx * mx + cfy * my, state[P_W, i],
+                                          state[P_INV_I, i] * max(state[P_NCONTACT_PREV, i], 1.0),
+                                          dt)
             fx += cfx
             fy += cfy
             wall_fx += cfx
@@ -368,6 +391,14 @@ def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ve
         fxs[j] -= fx
         fys[j] -= fy
         tqs[j] -= bx * fy - by * fx
+        if mu_roll > 0.0:       # R_r = r_i r_j / (r_i + r_j), the pair's rolling radius
+            m_roll = rolling_torque(
+                mu_roll, r_i * r_j / (r_i + r_j), -(fx * nx + fy * ny),
+                state[P_W, i] - state[P_W, j],
+                state[P_INV_I, i] * max(state[P_NCONTACT_PREV, i], 1.0)
+                + state[P_INV_I, j] * max(state[P_NCONTACT_PREV, j], 1.0), dt)
+            acc_t += m_roll
+            tqs[j] -= m_roll
     if cur >= 0:
         fxs[cur] += acc_x
         fys[cur] += acc_y

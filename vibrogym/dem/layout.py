@@ -125,7 +125,8 @@ K_TRAY_M = 22                       # resonant drive: tray mass m_t (kg)
 K_TRAY_K = 23                       # resonant drive: spring stiffness k = m_t (2 pi f_n)^2 (N/m)
 K_TRAY_C = 24                       # resonant drive: damper c = 2 pi f_n m_t / Q (N s/m)
 K_TRAY_F0 = 25                      # resonant drive: force amplitude at duty 1 (N)
-N_PRM = 26
+K_MU_ROLL = 26                      # rolling resistance coefficient mu_r (-): torque mu_r R_r f_n
+N_PRM = 27
 
 C_NORMAL = 0        # 0 linear spring-dashpot, 1 Hertz line contact
 C_FRICTION = 1      # 0 regularised Coulomb (implicit), 1 Cundall-Strack, 2 explicit Coulomb
