@@ -96,6 +96,53 @@ def summarise(result, cells_filter=None):
     return out
 
 
+HEAP_MU_GRID = (0.0, 0.05, 0.1, 0.2, 0.3)
+HEAP_SEEDS = 6
+
+
+def heap_calibration(csv, quick, workers, progress, p=0.64):
+    """The paper heap of benchmarks/frontier.py (105 particles piled at the left wall, 30 deg,
+    100 Hz, a = 0.05-0.3 mm, 0.5 s + 1.5 s, where plain equal-area disks read +206 %):
+    V_m of each mu_r against the paper-fidelity ellipse rows of benchmarks/data/frontier.csv.
+    Returns {mu_r: [(a, v_ref, se_ref, v, se), ...]}."""
+    import frontier as FR
+    ref_rows = read_results(ROOT / "benchmarks" / "data" / "frontier.csv")
+    _pts, ref_where = FR.frontier_points(settings=FR.SETTINGS[:1])
+    r0 = FR.PAPER.major_radius
+    pts, where = [], {}
+    mus = HEAP_MU_GRID[:2] if quick else HEAP_MU_GRID
+    amps = FR.AMPLITUDES[1:2] if quick else FR.AMPLITUDES
+    for mu in mus:
+        ov = dict(flat_ratio=1.0, major_radius=r0 * math.sqrt(p), rolling_resistance=mu,
+                  dt_fraction=DT_FRACTION, **({"n_particles": 12} if quick else {}))
+        for pt in make_grid("paper", ov, amplitudes=amps, frequencies=[FR.FREQUENCY],
+                            angles=[FR.ANGLE], seeds=list(range(2 if quick else HEAP_SEEDS)),
+                            settle=0.02 if quick else FR.SETTLE,
+                            duration=0.05 if quick else FR.DURATION):
+            pts.append(pt)
+            where[pt.key()] = (mu, pt.amplitude)
+    run(pts, csv, quick, workers, progress)
+    got = {}
+    for r in read_results(csv):
+        k = BF.row_key(r)
+        if k in where and r["status"] == "ok":
+            got.setdefault(where[k], []).append(r["conveying_velocity"])
+    ref = {}
+    for r in ref_rows:
+        k = BF.row_key(r)
+        if k in ref_where and ref_where[k][1] == p and r["status"] == "ok":
+            ref.setdefault(ref_where[k][2], []).append(r["conveying_velocity"])
+    out = {}
+    for mu in mus:
+        out[mu] = []
+        for a in amps:
+            if len(got.get((mu, a), [])) >= 2 and len(ref.get(a, [])) >= 2:
+                v, se = BF.mean_se(got[(mu, a)])
+                vr, ser = BF.mean_se(ref[a])
+                out[mu].append((a, vr, ser, v, se))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -127,6 +174,16 @@ def main(argv=None) -> int:
                                        res.get(name_of(m), {}).get("median_abs_rel", 1e9)))
         cal[p] = dict(mu_r=best, table={m: res.get(name_of(m)) for m in mus})
         print(f"p = {p}: calibrated mu_r = {best}", file=sys.stderr)
+    # 1b. calibration on the paper heap (p = 0.64): the scene where plain disks failed
+    heap = heap_calibration(csv, args.quick, args.workers, not args.no_progress)
+
+    def heap_score(mu):
+        rows = heap[mu]
+        return max((abs(v - vr) / abs(vr) for _a, vr, _s, v, _se in rows), default=math.inf)
+    heap_mu = min(heap, key=heap_score)
+    if not args.quick:
+        cal[0.64]["bed_mu_r"] = cal[0.64]["mu_r"]
+        cal[0.64]["mu_r"] = heap_mu            # the heap's coefficient is the one checked
     # 2. check over the whole box with the chosen coefficients
     pts, where = [], {}
     for p in shapes:
@@ -151,6 +208,15 @@ def main(argv=None) -> int:
         lines.append(f"| {p:g} | " + " | ".join(
             "-" if t[m] is None else f"{t[m]['flagged']} / {t[m]['median_abs_rel'] * 100:.0f} %"
             for m in mus) + f" | **{cal[p]['mu_r']:g}** |")
+    lines += ["", "Calibration on the paper heap (p = 0.64, 105 particles, 30 deg, 100 Hz, "
+              f"{HEAP_SEEDS} seeds; V_m in mm/s, error against the paper-fidelity ellipse):", "",
+              "| mu_r | " + " | ".join(f"a = {a * 1e3:g} mm" for a, *_ in heap[min(heap)]) +
+              " | worst |", "|---|" + "---|" * (len(heap[min(heap)]) + 1)]
+    for mu, rows_h in heap.items():
+        lines.append(f"| {mu:g} | " + " | ".join(
+            f"{v * 1e3:.1f} vs {vr * 1e3:.1f} ({(v - vr) / vr * 100:+.0f} %)"
+            for _a, vr, _s, v, _se in rows_h) + f" | {heap_score(mu) * 100:.0f} % |")
+    lines += ["", f"Heap-calibrated mu_r(0.64) = **{heap_mu:g}** (smallest worst |error|)."]
     lines += ["", "Check over the whole box (beta 15-60 deg, 36 cells per shape), box rule:", "",
               "| candidate | cells | flagged | median abs error | worst cell | speed-up over paper |",
               "|---|---|---|---|---|---|"]
