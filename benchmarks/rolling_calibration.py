@@ -107,7 +107,6 @@ def heap_calibration(csv, quick, workers, progress, p=0.64):
     Returns {mu_r: [(a, v_ref, se_ref, v, se), ...]}."""
     import frontier as FR
     ref_rows = read_results(ROOT / "benchmarks" / "data" / "frontier.csv")
-    _pts, ref_where = FR.frontier_points(settings=FR.SETTINGS[:1])
     r0 = FR.PAPER.major_radius
     pts, where = [], {}
     mus = HEAP_MU_GRID[:2] if quick else HEAP_MU_GRID
@@ -127,11 +126,13 @@ def heap_calibration(csv, quick, workers, progress, p=0.64):
         k = BF.row_key(r)
         if k in where and r["status"] == "ok":
             got.setdefault(where[k], []).append(r["conveying_velocity"])
-    ref = {}
+    ref = {}       # the reference rows: paper scene, no overrides (older rows carry a legacy key)
     for r in ref_rows:
-        k = BF.row_key(r)
-        if k in ref_where and ref_where[k][1] == p and r["status"] == "ok":
-            ref.setdefault(ref_where[k][2], []).append(r["conveying_velocity"])
+        if (r["scene"] == "paper" and r["overrides"] in ("", "{}") and r["status"] == "ok"
+                and float(r["flat_ratio"]) == p and float(r["angle_deg"]) == FR.ANGLE
+                and float(r["frequency"]) == FR.FREQUENCY
+                and float(r["duration"]) == FR.DURATION):
+            ref.setdefault(float(r["amplitude"]), []).append(r["conveying_velocity"])
     out = {}
     for mu in mus:
         out[mu] = []
@@ -201,7 +202,7 @@ def main(argv=None) -> int:
         box.update(summarise(BF.analyse({BF.REFERENCE: ref, **mine})))
     lines = ["Calibration on the periodic bed at beta = 30 deg (9 cells per shape, "
              f"{args.seeds} seeds; flagged cells / median |error| in cells above 10 mm/s):", "",
-             "| p | " + " | ".join(f"mu_r = {m:g}" for m in mus) + " | chosen |",
+             "| p | " + " | ".join(f"mu_r = {m:g}" for m in mus) + " | checked on the box |",
              "|---|" + "---|" * (len(mus) + 1)]
     for p in shapes:
         t = cal[p]["table"]
