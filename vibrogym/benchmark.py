@@ -328,3 +328,10 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
         std_return=float(returns.std()), metrics=means, episode_metrics=per,
         reference=ref, score=None if ref is None else score(mean_ret, ref),
         policy=repr(ctrl), env_kwargs=kwargs, wall_time_s=wall)
+
+
+# task modules' metrics and evaluation options (imported last: they use the helpers above)
+from .env import surge as _surge_task  # noqa: E402
+
+register_metrics("VibroSurge-v0", record=_surge_task.METRIC_RECORD)(_surge_task.episode_metrics)
+RESET_OPTIONS["VibroSurge-v0"] = lambda k: {"pile_index": 100 + k % 4}

@@ -51,6 +51,9 @@ class VibroConveyorEnv(gym.Env):
     Task ``"feed_rate"`` (``VibroFeedRate-v0``; scene ``feeder``, ``obs_mode="sensors"``,
     kwargs ``difficulty``, ``feed_rate``): a mass-flow setpoint under lot changes,
     blockages and tares, in :mod:`vibrogym.env.feed_rate` (docs/tasks.md).
+    Task ``"surge"`` (``VibroSurge-v0``; scene ``surge``, ``obs_mode="sensors"``, kwargs
+    ``difficulty``, ``task_options``): a steady output rate from random dumps into a finite
+    hopper (spill, starvation), in :mod:`vibrogym.env.surge` (docs/tasks.md).
     Tasks (``task``): ``"setpoint"`` (``VibroConveyor-v0``) -- make the
     conveying velocity track a setpoint with little drive effort, default on
     the shipped ``periodic`` bed (40 paper particles, a 10-diameter periodic
@@ -295,7 +298,11 @@ class VibroConveyorEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version.  ``VibroConveyorThroughput-v0`` (task ``"throughput"``) is kept
+      for this one version only: its reward (discharged mass per second) is maximised by the
+      corner of the action box.  ``VibroSurge-v0`` (task ``"surge"``,
+      :mod:`vibrogym.env.surge`) replaces it: a steady output rate from random dumps into a
+      finite hopper, where the mass balance fixes the mean output.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -330,6 +337,8 @@ class VibroConveyorEnv(gym.Env):
         self.randomize = core.check_randomize(randomize, self.scene)
         if self.cfg.task in TASK_PLUGINS:    # the difficulty's scale (a dict changes it)
             scale = self.cfg.task_options.scale_config(scale)
+            if hasattr(self.cfg.task_options, "sensor_config") and self.cfg.obs_mode == "sensors":
+                sensors = self.cfg.task_options.sensor_config(sensors)   # e.g. surge's level sensor
         self.scale_config = core.resolve_scale(scale, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:
@@ -488,7 +497,8 @@ class VibroConveyorEnv(gym.Env):
                 **terms, **core.plant_info(self.ledger, sim, self.scale)}
         if setpoint is not None:
             info["setpoint"] = setpoint
-        terminated = n_active == 0 and sim.hopper_level == 0
+        terminated = (n_active == 0 and sim.hopper_level == 0
+                      and getattr(self.task, "ends_when_empty", True))
         if getattr(self.task, "terminated", False):     # a plugin task's own end (e.g. striking)
             terminated = True
         return obs, rew, terminated, False, info

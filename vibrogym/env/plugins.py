@@ -20,11 +20,14 @@ the tasks of issue 15 beside it) is the generic single / vector env shell plus:
   and the methods ``scale_config(scale)`` (the env's ``scale`` argument at this
   difficulty), ``check_scene(scene)`` (raise ``ValueError`` for a scene the task cannot
   run) and ``plant_params(split, rng)`` (task-specific scene fields of a plant drawn for
-  ``plant_split``, see :mod:`vibrogym.env.plant_split`; ``{}`` when none);
+  ``plant_split``, see :mod:`vibrogym.env.plant_split`; ``{}`` when none); optionally
+  ``sensor_config(sensors)`` (the env's ``sensors`` argument at this difficulty);
 * a **task object** with the hooks of :mod:`vibrogym.env.feed_rate` (``start``,
   ``before_step``, ``reward``, ``advance``, ``value``, ``privileged_entries``) and
   ``sensor_entries(cfg)`` (the values of ``SENSOR_NAMES``, scaled to about [-1, 1]); it may
-  end the episode with ``terminated`` (bool attribute, read after ``reward``).
+  end the episode with ``terminated`` (bool attribute, read after ``reward``), and
+  ``ends_when_empty = False`` (class attribute) keeps an empty plant (no particle in the
+  trough nor the hopper) from ending the episode (a task that refills it, e.g. surge).
 """
 from __future__ import annotations
 
@@ -34,6 +37,7 @@ __all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin"]
 
 TASK_PLUGINS = {
     "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
+    "surge": "vibrogym.env.surge:SurgeConfig",
 }
 
 

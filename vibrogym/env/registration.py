@@ -1,8 +1,9 @@
 """Gymnasium registration of the conveyor environments (run on ``import vibrogym``).
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
-``VibroConveyorThroughput-v0`` (throughput) and ``VibroFeedRate-v0`` (feed-rate control,
-:mod:`vibrogym.env.feed_rate`) with their entry point, the native
+``VibroConveyorThroughput-v0`` (throughput; kept for one version, replaced by
+``VibroSurge-v0``), ``VibroFeedRate-v0`` (feed-rate control, :mod:`vibrogym.env.feed_rate`)
+and ``VibroSurge-v0`` (steady output from random dumps, :mod:`vibrogym.env.surge`) with their entry point, the native
 vector env as ``vector_entry_point`` and ``max_episode_steps``.  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
 loads no entry-point plugins).  The env module itself is imported only when an
@@ -21,9 +22,11 @@ ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
     "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
+    "VibroSurge-v0": {"task": "surge", "control_interval": 0.1},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
-EPISODE_STEPS = {"VibroFeedRate-v0": 300}
+# VibroSurge-v0 is 300 x 0.1 s = 30 s (about 10 dumps)
+EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroSurge-v0": 300}
 
 
 def register_envs() -> None:
