@@ -36,6 +36,8 @@ def rollout(env, seed, n, rng_seed=0):
 def test_registration_spaces_and_difficulty():
     spec = gym.spec("VibroSurge-v0")
     assert spec.max_episode_steps == 300 and spec.kwargs["control_interval"] == 0.1
+    j_ref, j_random = benchmark.REFERENCES[("VibroSurge-v0", "medium", "test_interp")]
+    assert spec.reward_threshold == j_ref and j_random < j_ref < 0
     env = make()
     u = env.unwrapped
     assert u.cfg.obs_mode == "sensors" and u.cfg.difficulty == "medium"
@@ -62,6 +64,8 @@ def test_env_checkers(obs_mode):
 def test_bad_options_raise_value_error():
     with pytest.raises(ValueError, match="dump_size"):
         SurgeConfig(dump_size=(30, 10))
+    with pytest.raises(ValueError, match="dump_size"):
+        SurgeConfig(dump_size=(0, 0))
     with pytest.raises(ValueError, match="dump_interval"):
         SurgeConfig(dump_interval=(0.0, 1.0))
     with pytest.raises(ValueError, match="supply_ratio"):
@@ -112,8 +116,8 @@ def test_dumps_spill_and_mass_balance():
     mb = info["mass_balance"]
     assert mb["total"] == pytest.approx(counts["total"] * u.sim.scene.particle_mass)
     # full drive empties the plant: starvation, and no termination on an empty plant
-    env = make(max_episode_steps=60, task_options=dict(dump_size=(0, 0)))
-    env.reset(seed=1)
+    env = make(max_episode_steps=60)
+    env.reset(seed=1, options={"disturbances": False})
     starved = 0
     for _ in range(60):
         obs, r, term, trunc, info = env.step(np.array([1.0, 1.0]))
@@ -164,7 +168,7 @@ def test_determinism_and_vector_env_equal_single_env():
 def test_controllers_and_metrics_run():
     """The reference follows the measured level (more drive at a higher level), the oracle
     reads the schedule; evaluate returns the task's metrics."""
-    env = make(max_episode_steps=10)
+    env = make(max_episode_steps=10, task_options={})      # Q_nom 50 g/s: within the map
     obs, info = env.reset(seed=0)
     ref = SurgeLevelP(filter_tau=0.0)
     ref.reset(obs, info, env)

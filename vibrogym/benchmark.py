@@ -335,3 +335,6 @@ from .env import surge as _surge_task  # noqa: E402
 
 register_metrics("VibroSurge-v0", record=_surge_task.METRIC_RECORD)(_surge_task.episode_metrics)
 RESET_OPTIONS["VibroSurge-v0"] = lambda k: {"pile_index": 100 + k % 4}
+# SurgeLevelP and random_policy(seed=0), medium / test_interp, 4 episodes (seeds 10000-10003,
+# benchmarks/surge_gates.py; docs/tasks.md): (J_ref, J_random)
+REFERENCES[("VibroSurge-v0", "medium", "test_interp")] = (-75.48, -216.86)

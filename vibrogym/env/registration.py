@@ -27,6 +27,9 @@ ENV_IDS = {
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
 # VibroSurge-v0 is 300 x 0.1 s = 30 s (about 10 dumps)
 EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroSurge-v0": 300}
+# reward_threshold: the classical reference's mean return at medium difficulty on test_interp
+# (docs/tasks.md; VibroSurge-v0: SurgeLevelP, 4 evaluation episodes)
+REWARD_THRESHOLDS = {"VibroSurge-v0": -75.48}
 
 
 def register_envs() -> None:
@@ -35,7 +38,7 @@ def register_envs() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
                      max_episode_steps=EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS),
-                     kwargs=dict(kwargs))
+                     reward_threshold=REWARD_THRESHOLDS.get(env_id), kwargs=dict(kwargs))
 
 
 register_envs()

@@ -121,12 +121,12 @@ class SurgeConfig:
         try:
             lo, hi = self.dump_size
             ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool)
-                     for v in (lo, hi)) and 0 <= lo <= hi
+                     for v in (lo, hi)) and 0 <= lo <= hi and hi >= 1
         except (TypeError, ValueError):
             ok = False
         if not ok:
             V.invalid("task_options['dump_size']", self.dump_size,
-                      "(low, high) integers of particles with 0 <= low <= high")
+                      "(low, high) integers of particles with 0 <= low <= high, high >= 1")
         s(self, "dump_size", (int(lo), int(hi)))
         try:
             lo, hi = (float(v) for v in self.dump_interval)
