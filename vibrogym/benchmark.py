@@ -338,3 +338,4 @@ RESET_OPTIONS["VibroSurge-v0"] = lambda k: {"pile_index": 100 + k % 4}
 # SurgeLevelP and random_policy(seed=0), medium / test_interp, 4 episodes (seeds 10000-10003,
 # benchmarks/surge_gates.py; docs/tasks.md): (J_ref, J_random)
 REFERENCES[("VibroSurge-v0", "medium", "test_interp")] = (-75.48, -216.86)
+from .env import resonant_drive_task as _resonant_drive_task  # noqa: E402,F401  (its metrics)

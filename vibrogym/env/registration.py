@@ -2,9 +2,11 @@
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
 ``VibroConveyorThroughput-v0`` (throughput; kept for one version, replaced by
-``VibroSurge-v0``), ``VibroFeedRate-v0`` (feed-rate control, :mod:`vibrogym.env.feed_rate`)
-and ``VibroSurge-v0`` (steady output from random dumps, :mod:`vibrogym.env.surge`) with their entry point, the native
-vector env as ``vector_entry_point`` and ``max_episode_steps``.  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
+``VibroSurge-v0``), ``VibroFeedRate-v0`` (feed-rate control, :mod:`vibrogym.env.feed_rate`),
+``VibroResonantDrive-v0`` (resonant drive, :mod:`vibrogym.env.resonant_drive_task`) and
+``VibroSurge-v0`` (steady output from random dumps, :mod:`vibrogym.env.surge`) with their entry point, the native
+vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
+(:data:`REWARD_THRESHOLDS`).  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
 loads no entry-point plugins).  The env module itself is imported only when an
 env is made.
@@ -13,7 +15,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "register_envs"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "EPISODE_STEPS", "REWARD_THRESHOLDS", "register_envs"]
 
 ENTRY_POINT = "vibrogym.env.conveyor_env:VibroConveyorEnv"
 VECTOR_ENTRY_POINT = "vibrogym.env.vector_env:VibroConveyorVectorEnv"
@@ -22,14 +24,26 @@ ENV_IDS = {
     "VibroConveyor-v0": {"task": "setpoint"},
     "VibroConveyorThroughput-v0": {"task": "throughput"},
     "VibroFeedRate-v0": {"task": "feed_rate", "control_interval": 0.1},
+    "VibroResonantDrive-v0": {"task": "resonant_drive", "control_interval": 0.05,
+                              "frequency_range": (80.0, 120.0)},
     "VibroSurge-v0": {"task": "surge", "control_interval": 0.1},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 300 x 0.1 s = 30 s
-# VibroSurge-v0 is 300 x 0.1 s = 30 s (about 10 dumps)
-EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroSurge-v0": 300}
-# reward_threshold: the classical reference's mean return at medium difficulty on test_interp
-# (docs/tasks.md; VibroSurge-v0: SurgeLevelP, 4 evaluation episodes)
-REWARD_THRESHOLDS = {"VibroSurge-v0": -75.48}
+EPISODE_STEPS = {"VibroFeedRate-v0": 300, "VibroResonantDrive-v0": 200,   # ... 200 x 0.05 s
+                 "VibroSurge-v0": 300}                                     # 300 x 0.1 s, ~10 dumps
+# per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
+# return at medium difficulty on test_interp (vibrogym.benchmark.REFERENCES; docs/tasks.md),
+# None until measured (benchmarks/tasks_report.py measures it: docs/tasks_gates.json,
+# "reward_threshold_measured").  VibroConveyor-v0 has no difficulty levels: its value is
+# the reference PI's return on the default configuration (vibrogym.benchmark.REFERENCES,
+# 50 evaluation episodes, docs/evaluate.md).
+REWARD_THRESHOLDS = {
+    "VibroConveyor-v0": -7.382,
+    "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
+    "VibroFeedRate-v0": None,
+    "VibroResonantDrive-v0": -132.77,
+    "VibroSurge-v0": -75.48,     # SurgeLevelP, medium / test_interp, 4 episodes (provisional)
+}
 
 
 def register_envs() -> None:
@@ -38,7 +52,8 @@ def register_envs() -> None:
         if env_id not in registry:
             register(id=env_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
                      max_episode_steps=EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS),
-                     reward_threshold=REWARD_THRESHOLDS.get(env_id), kwargs=dict(kwargs))
+                     reward_threshold=REWARD_THRESHOLDS.get(env_id),
+                     kwargs=dict(kwargs))
 
 
 register_envs()
