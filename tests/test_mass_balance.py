@@ -38,7 +38,12 @@ CASES = [("VibroConveyor-v0", SMALL, "periodic"), ("VibroConveyor-v0", OPEN, "op
          ("VibroConveyor-v0", FEEDER, "hopper"),
          ("VibroConveyorThroughput-v0", FEEDER, "hopper-throughput"),
          ("VibroFeedRate-v0", FEED_RATE, "feed-rate"),
-         ("VibroResonantDrive-v0", dict(SMALL, task_options=dict(horizon=0.9)), "resonant-drive")]
+         ("VibroResonantDrive-v0", dict(SMALL, task_options=dict(horizon=0.9)), "resonant-drive"),
+         # the surge task dumps into its hopper itself (a dump every 5-15 steps, spills)
+         ("VibroSurge-v0", dict(stiffness_scale=100.0, control_interval=0.02,
+                                scene_overrides=dict(n_particles=70, hopper_capacity=30),
+                                task_options=dict(dump_size=(10, 20), dump_interval=(0.1, 0.3))),
+          "surge")]
 FED = ("hopper", "hopper-throughput", "feed-rate")
 
 
@@ -146,6 +151,7 @@ def test_single_env_mass_balance_holds_at_every_step_with_random_actions(env_id,
     rng, dumped = np.random.default_rng(3), 0
     for k in range(N_STEPS):
         obs, _r, term, trunc, info = env.step(env.action_space.sample())
+        n += info.get("dumped", 0)          # the surge task's own dumps (refills of the ledger)
         check_balance(info["mass_balance"], info["mass_balance_counts"], n, m)
         if label in FED:
             assert info["mass_balance"]["hopper"] == pytest.approx(sim.hopper_mass, rel=1e-12)
@@ -167,6 +173,8 @@ def test_single_env_mass_balance_holds_at_every_step_with_random_actions(env_id,
         assert info["mass_balance_counts"]["removed"] >= 2
     elif label in FED:
         assert dumped >= 2 and peak["falling"] > 0 and peak["scale"] > 0 and peak["hopper"] > 0
+    elif label == "surge":        # dumps by the task (counted into n above), onto a scale
+        assert n > sc.n_particles - 60 and peak["hopper"] > 0
     else:
         assert "scale_reading" not in info
         assert info["mass_balance_counts"]["trough"] == n     # nothing leaves these troughs
@@ -196,6 +204,8 @@ def test_vector_env_mass_balance_holds_at_every_step_and_matches_the_single_env(
             sim = envs[i].sim
             if i not in expected or expected[i][0] is not envs[i].ledger:
                 expected[i] = [envs[i].ledger, sim.n_in_trough + sim.hopper_level]
+            if "dumped" in infos:       # the surge task's own dumps
+                expected[i][1] += int(infos["dumped"][i])
             check_balance(mb, counts, expected[i][1], m)
             assert counts["hopper"] == sim.hopper_level
             assert counts["trough"] == sim.n_in_trough
