@@ -78,16 +78,29 @@ def _conveyor_spec(metrics: dict):
 
 # --------------------------------------------------------------- VibroFeedRate-v0
 def _feed_rate_reference(env_id, difficulty, plant_split):
-    from agents.feed_rate_pi import FeedRatePI
-    return FeedRatePI()
+    from agents.feed_rate_reference import make_reference
+    return make_reference(env_id, difficulty, plant_split)
 
 
 def _feed_rate_oracle(env_id, difficulty, plant_split):
-    raise NotImplementedError(
-        "the VibroFeedRate-v0 oracle is not written yet: it is the reference (FeedRatePI) "
-        "given the true plant's lookup (the episode's material, incline and lot changes, "
-        "read from env.unwrapped); the feed-rate task's helper adds it to "
-        "agents/task_controllers.py")
+    from agents.feed_rate_reference import make_oracle
+    return make_oracle(env_id, difficulty, plant_split)
+
+
+# spec of the feed-rate task at easy (a choice of this module, after LIW practice of a
+# +-2 % (2 sigma) short-term repeatability of setpoint for good feeders, loosened for a
+# 20-diameter trough whose 1 s catches hold a handful of particles): repeatability (2 sigma
+# of 1 s catches, % of setpoint) <= 20 % and mean |Q - Q*| <= 10 g/s
+FEED_RATE_SPEC = {"repeatability": 20.0, "tracking_error": 0.010}
+
+
+def _feed_rate_spec(metrics: dict):
+    rep, err = metrics.get("repeatability"), metrics.get("tracking_error")
+    if rep is None or err is None:
+        return False, "no repeatability / tracking_error metric"
+    ok = rep <= FEED_RATE_SPEC["repeatability"] and err <= FEED_RATE_SPEC["tracking_error"]
+    return bool(ok), (f"repeatability 2 sigma = {rep:.1f} % (spec <= 20 %), mean |Q - Q*| = "
+                      f"{1e3 * err:.1f} g/s (spec <= 10 g/s)")
 
 
 def _resonant(name):
@@ -123,7 +136,7 @@ CONTROLLERS: dict[str, dict] = {
         "oracle": _feed_rate_oracle,
         # the lookup amplitudes of 21, 42, 64, 88, 112, 136 g/s (agents/feed_rate_pi.py)
         "constants": _at_100hz(4.5e-5, 6e-5, 8e-5, 1e-4, 1.2e-4, 1.5e-4),
-        "spec": None,            # the feed-rate helper defines it (linearity, repeatability)
+        "spec": _feed_rate_spec,
         # a tiny soft feeder (tests/test_feed_rate.py): 60 particles, a 0.1 m trough
         "smoke_kwargs": {"stiffness_scale": 100.0, "control_interval": 0.05,
                          "scene_overrides": {"n_particles": 60, "trough_length": 0.1},

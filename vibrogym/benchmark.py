@@ -22,6 +22,10 @@ contract"; ``vibrogym evaluate`` is its CLI):
   the random policy under this protocol on the env's default configuration (no
   ``env_kwargs``), from which the score is
   ``100 (J - J_random) / (J_ref - J_random)``.
+* Drive quality of every policy on every task (:func:`action_metrics`, fields
+  ``action_tv`` / ``at_bounds`` of :class:`EvaluationResult`): the action's total
+  variation per episode and the share of intervals at the action bounds, from the env's
+  Box action space, so bang-bang policies are visible.
 * :func:`random_policy`, :func:`constant_policy` -- the policies behind J_random and the
   best constant policy.
 * Statistics over scores (:func:`iqm`, :func:`bootstrap_ci`) are in
@@ -44,10 +48,11 @@ from .validation import choice, integer, invalid, is_real_number
 __all__ = ["evaluate", "EvaluationResult", "evaluation_seeds", "score", "random_policy",
            "constant_policy", "RandomPolicy", "ConstantPolicy", "register_metrics", "METRICS",
            "REFERENCES", "RESET_OPTIONS", "DIFFICULTIES", "PLANT_SPLITS", "EVAL_SEED_BASE",
-           "iqm", "bootstrap_ci"]
+           "iqm", "bootstrap_ci", "action_metrics", "AT_BOUNDS_TOLERANCE"]
 
 DIFFICULTIES = ("easy", "medium", "hard")
 PLANT_SPLITS = ("train", "test_interp", "test_extrap")
+AT_BOUNDS_TOLERANCE = 0.01      # share of the action range: "at a bound" (tanh-squashed too)
 EVAL_SEED_BASE = 10_000          # training seeds are 0 .. EVAL_SEED_BASE - 1 by convention
 SEEDS_PER_EVAL = 1000            # episodes of one evaluation seed: k < 1000
 
@@ -156,6 +161,25 @@ def drive_metrics(episode: Episode, low: float = -1.0, high: float = 1.0) -> dic
             "share_at_bounds": float(at.mean()) if episode.steps else float("nan")}
 
 
+def action_metrics(episode: Episode, low, high, tolerance: float = AT_BOUNDS_TOLERANCE) -> dict:
+    """Drive quality of one episode on a Box action space [low, high] (arrays or numbers).
+
+    ``action_tv``: the total variation of the applied action, sum over steps of the L1
+    norm of its change, each entry clipped to its bounds and scaled to [-1, 1] (so 2 =
+    one entry swinging from bound to bound once); ``at_bounds``: the share of intervals
+    with at least one entry within ``tolerance`` x (high - low) of a bound (1 % by default,
+    so a tanh-squashed policy at 0.99 counts as saturated).
+    """
+    u = np.asarray(episode.actions, dtype=float).reshape(episode.steps, -1)
+    lo = np.broadcast_to(np.asarray(low, dtype=float).ravel(), u.shape[1:])
+    hi = np.broadcast_to(np.asarray(high, dtype=float).ravel(), u.shape[1:])
+    span = np.where(hi > lo, hi - lo, 1.0)
+    z = 2.0 * (np.clip(u, lo, hi) - lo) / span - 1.0
+    tv = float(np.abs(np.diff(z, axis=0)).sum()) if episode.steps > 1 else 0.0
+    at = np.any((z <= -1.0 + 2 * tolerance) | (z >= 1.0 - 2 * tolerance), axis=1)
+    return {"action_tv": tv, "at_bounds": float(at.mean()) if episode.steps else float("nan")}
+
+
 @register_metrics("VibroConveyor-v0", record=("conveying_velocity", "setpoint"))
 def setpoint_metrics(episode: Episode) -> dict:
     """``tracking_error`` = mean |V_m - setpoint| (m/s) over the intervals, and the drive use."""
@@ -188,12 +212,16 @@ def _reference(reference) -> tuple[float, float]:
     return float(j_ref), float(j_rand)
 
 
-def evaluation_seeds(seed: int, episodes: int) -> list[int]:
-    """The reset seeds of :func:`evaluate`: ``10_000 + 1000 seed + k``, k < episodes."""
+def evaluation_seeds(seed: int, episodes: int, start: int = 0) -> list[int]:
+    """The reset seeds of :func:`evaluate`: ``10_000 + 1000 seed + k`` for the episodes
+    k = start .. start + episodes - 1 (k < 1000)."""
     seed = integer("seed", seed, "a non-negative integer", lambda v: v >= 0)
-    episodes = integer("episodes", episodes, f"an integer in [1, {SEEDS_PER_EVAL}]",
-                       lambda v: 1 <= v <= SEEDS_PER_EVAL)
-    return [EVAL_SEED_BASE + SEEDS_PER_EVAL * seed + k for k in range(episodes)]
+    start = integer("start", start, f"an integer in [0, {SEEDS_PER_EVAL - 1}]",
+                    lambda v: 0 <= v < SEEDS_PER_EVAL)
+    episodes = integer("episodes", episodes, f"an integer in [1, {SEEDS_PER_EVAL - start}] "
+                       f"(start + episodes <= {SEEDS_PER_EVAL})",
+                       lambda v: 1 <= v <= SEEDS_PER_EVAL - start)
+    return [EVAL_SEED_BASE + SEEDS_PER_EVAL * seed + k for k in range(start, start + episodes)]
 
 
 # ---------------------------------------------------------------- evaluation
@@ -205,7 +233,9 @@ class EvaluationResult:
     ``mean_return``, ``std_return`` (population std, ddof 0); ``metrics``: the mean over
     episodes of each physical metric (:data:`METRICS`; empty when the env has none);
     ``reference``: (J_ref, J_random) or None; ``score``: 100 (J - J_random) / (J_ref -
-    J_random) with J = ``mean_return``, None without a reference.
+    J_random) with J = ``mean_return``, None without a reference.  Drive quality
+    (:func:`action_metrics`): ``action_tv`` / ``at_bounds`` the means over episodes,
+    ``episode_action_tv`` / ``episode_at_bounds`` per episode.
     """
     env_id: str
     difficulty: str | None
@@ -224,6 +254,10 @@ class EvaluationResult:
     policy: str
     env_kwargs: dict
     wall_time_s: float
+    action_tv: float = float("nan")
+    at_bounds: float = float("nan")
+    episode_action_tv: tuple = ()
+    episode_at_bounds: tuple = ()
 
     def to_dict(self) -> dict:
         """JSON-safe plain data (through :func:`vibrogym.jsonout.json_text`: NaN -> None)."""
@@ -250,7 +284,7 @@ def _make_env(env_id: str, kwargs: dict, tasks: dict):
 
 def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: str | None = None,
              episodes: int = 10, seed: int = 0, env_kwargs: dict | None = None,
-             progress: bool = False, reference=None) -> EvaluationResult:
+             progress: bool = False, reference=None, start: int = 0) -> EvaluationResult:
     """Evaluate ``policy`` on ``episodes`` episodes of ``env_id``.
 
     ``policy``: a Controller, an SB3 model or a callable obs -> action (:func:`as_controller`);
@@ -258,7 +292,10 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     episode's seed first.  The env is made once, ``gymnasium.make(env_id, **env_kwargs)``,
     plus ``difficulty`` / ``plant_split`` only when given (an env that refuses them gives a
     ``ValueError``).  Episode k resets with seed ``10_000 + 1000 seed + k`` and the options
-    ``RESET_OPTIONS[env_id](k)`` if registered.  ``reference``: (J_ref, J_random) for the
+    ``RESET_OPTIONS[env_id](k)`` if registered.  ``start``: the first episode index k (default
+    0): ``evaluate(..., start=s, episodes=n)`` runs episodes s .. s + n - 1 of the same
+    sequence, so evaluations in batches (``benchmarks/tasks_report.py``) concatenate to the
+    one of all their episodes.  ``reference``: (J_ref, J_random) for the
     score, overriding ``REFERENCES[env_id, difficulty, plant_split]``, which is used only
     when ``env_kwargs`` is empty (the references were measured on the default
     configuration: other kwargs give ``score=None`` unless ``reference`` is given).  ``progress``: a tqdm
@@ -266,7 +303,7 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     """
     if not isinstance(env_id, str):
         invalid("env_id", env_id, "a registered Gymnasium env id")
-    seeds = evaluation_seeds(seed, episodes)
+    seeds = evaluation_seeds(seed, episodes, start)
     if difficulty is not None:
         choice("difficulty", difficulty, DIFFICULTIES)
     if plant_split is not None:
@@ -295,6 +332,7 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     t0 = time.perf_counter()
     env = _make_env(env_id, kwargs, tasks)
     try:
+        box = env.action_space if isinstance(env.action_space, gym.spaces.Box) else None
         check = getattr(ctrl, "check_env", None)
         if callable(check):
             check(env)
@@ -303,7 +341,7 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
             from tqdm.auto import tqdm
             bar = tqdm(total=len(seeds), desc=f"evaluate {bare}", unit="episode")
         eps = []
-        for k, s in enumerate(seeds):
+        for k, s in enumerate(seeds, start=int(start)):
             if callable(getattr(ctrl, "seed_episode", None)):
                 ctrl.seed_episode(s)
             options = options_fn(k) if options_fn is not None else None
@@ -321,13 +359,19 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
     per = tuple(metric_fn(e) for e in eps) if metric_fn is not None else ()
     means = {key: float(np.mean([m[key] for m in per])) for key in (per[0] if per else {})}
     mean_ret = float(returns.mean())
+    drive = [action_metrics(e, box.low, box.high) if box is not None else
+             {"action_tv": float("nan"), "at_bounds": float("nan")} for e in eps]
     return EvaluationResult(
         env_id=bare, difficulty=difficulty, plant_split=plant_split, episodes=len(eps),
         seed=int(seed), seeds=tuple(seeds), returns=tuple(map(float, returns)),
         lengths=tuple(e.steps for e in eps), mean_return=mean_ret,
         std_return=float(returns.std()), metrics=means, episode_metrics=per,
         reference=ref, score=None if ref is None else score(mean_ret, ref),
-        policy=repr(ctrl), env_kwargs=kwargs, wall_time_s=wall)
+        policy=repr(ctrl), env_kwargs=kwargs, wall_time_s=wall,
+        action_tv=float(np.mean([d["action_tv"] for d in drive])),
+        at_bounds=float(np.mean([d["at_bounds"] for d in drive])),
+        episode_action_tv=tuple(d["action_tv"] for d in drive),
+        episode_at_bounds=tuple(d["at_bounds"] for d in drive))
 
 
 # task modules' metrics and evaluation options (imported last: they use the helpers above)
@@ -338,4 +382,7 @@ RESET_OPTIONS["VibroSurge-v0"] = lambda k: {"pile_index": 100 + k % 4}
 # SurgeLevelP and random_policy(seed=0), medium / test_interp, 4 episodes (seeds 10000-10003,
 # benchmarks/surge_gates.py; docs/tasks.md): (J_ref, J_random)
 REFERENCES[("VibroSurge-v0", "medium", "test_interp")] = (-75.48, -216.86)
+# task modules' metrics, evaluation piles and reference returns (issue 15)
 from .env import resonant_drive_task as _resonant_drive_task  # noqa: E402,F401  (its metrics)
+from .env import feed_rate as _feed_rate  # noqa: E402
+_feed_rate.register_benchmark()
