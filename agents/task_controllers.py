@@ -173,6 +173,9 @@ CONTROLLERS: dict[str, dict] = {
                          "max_episode_steps": 5},
     },
 }
+# VibroSurge-v0 (branch surge): reference, oracle, constants, spec and smoke kwargs
+from agents import surge_reference  # noqa: E402
+CONTROLLERS["VibroSurge-v0"] = surge_reference.TASK_ENTRY
 
 
 def registered() -> tuple:

@@ -374,6 +374,14 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
         episode_at_bounds=tuple(d["at_bounds"] for d in drive))
 
 
+# task modules' metrics and evaluation options (imported last: they use the helpers above)
+from .env import surge as _surge_task  # noqa: E402
+
+register_metrics("VibroSurge-v0", record=_surge_task.METRIC_RECORD)(_surge_task.episode_metrics)
+RESET_OPTIONS["VibroSurge-v0"] = lambda k: {"pile_index": 100 + k % 4}
+# SurgeLevelP and random_policy(seed=0), medium / test_interp, 4 episodes (seeds 10000-10003,
+# benchmarks/surge_gates.py; docs/tasks.md): (J_ref, J_random)
+REFERENCES[("VibroSurge-v0", "medium", "test_interp")] = (-75.48, -216.86)
 # task modules' metrics, evaluation piles and reference returns (issue 15)
 from .env import resonant_drive_task as _resonant_drive_task  # noqa: E402,F401  (its metrics)
 from .env import dosing as _dosing  # noqa: E402,F401  (registers the metrics of VibroDosing-v0)

@@ -1,9 +1,10 @@
 """Gymnasium registration of the conveyor environments (run on ``import vibrogym``).
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
-``VibroConveyorThroughput-v0`` (throughput), ``VibroDosing-v0`` (batch dosing, :mod:`vibrogym.env.dosing`), ``VibroFeedRate-v0`` (feed-rate control,
-:mod:`vibrogym.env.feed_rate`) and ``VibroResonantDrive-v0`` (resonant drive,
-:mod:`vibrogym.env.resonant_drive_task`) with their entry point, the native
+``VibroConveyorThroughput-v0`` (throughput; kept for one version, replaced by
+``VibroSurge-v0``), ``VibroDosing-v0`` (batch dosing, :mod:`vibrogym.env.dosing`), ``VibroFeedRate-v0`` (feed-rate control, :mod:`vibrogym.env.feed_rate`),
+``VibroResonantDrive-v0`` (resonant drive, :mod:`vibrogym.env.resonant_drive_task`) and
+``VibroSurge-v0`` (steady output from random dumps, :mod:`vibrogym.env.surge`) with their entry point, the native
 vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
 (:data:`REWARD_THRESHOLDS`).  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
@@ -26,12 +27,14 @@ ENV_IDS = {
     "VibroResonantDrive-v0": {"task": "resonant_drive", "control_interval": 0.05,
                               "frequency_range": (80.0, 120.0)},
     "VibroDosing-v0": {"task": "dosing", "control_interval": 0.05},
+    "VibroSurge-v0": {"task": "surge", "control_interval": 0.1},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 600 x 0.05 s = 30 s
 EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200,   # ... 200 x 0.05 s
                  # VibroDosing-v0: 4 fills of at most 5 s (100 x 0.05 s) each; the env terminates
                  # when the last fill closes, so the limit never cuts a fill short
-                 "VibroDosing-v0": 400}
+                 "VibroDosing-v0": 400,
+                 "VibroSurge-v0": 300}                                     # 300 x 0.1 s, ~10 dumps
 # per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
 # return at medium difficulty on test_interp (vibrogym.benchmark.REFERENCES; docs/tasks.md),
 # None until measured (benchmarks/tasks_report.py measures it: docs/tasks_gates.json,
@@ -44,6 +47,7 @@ REWARD_THRESHOLDS = {
     "VibroFeedRate-v0": None,
     "VibroResonantDrive-v0": -132.77,
     "VibroDosing-v0": -14.983,
+    "VibroSurge-v0": -75.48,     # SurgeLevelP, medium / test_interp, 4 episodes (provisional)
 }
 
 
