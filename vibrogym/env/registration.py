@@ -42,7 +42,7 @@ REWARD_THRESHOLDS = {
     "VibroConveyor-v0": -7.382,
     "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
     "VibroFeedRate-v0": None,
-    "VibroResonantDrive-v0": -132.77,
+    "VibroResonantDrive-v0": -135.16,
     "VibroDosing-v0": -14.983,
 }
 

@@ -85,9 +85,9 @@ DIFFICULTY = {
     "easy":   dict(velocity_delay=0.05, velocity_noise=2e-3, phase_noise=0.01,
                    power_noise=0.01, dropout=0.0, drift=0.0, sag=0.0, sag_events=0),
     "medium": dict(velocity_delay=0.2, velocity_noise=8e-3, phase_noise=0.03,
-                   power_noise=0.02, dropout=0.0, drift=0.10, sag=0.1, sag_events=1),
+                   power_noise=0.02, dropout=0.0, drift=0.15, sag=0.1, sag_events=1),
     "hard":   dict(velocity_delay=0.25, velocity_noise=12e-3, phase_noise=0.05,
-                   power_noise=0.05, dropout=0.02, drift=0.15, sag=0.1, sag_events=2),
+                   power_noise=0.05, dropout=0.02, drift=0.20, sag=0.1, sag_events=2),
 }
 
 # plant split -> the task's scene fields (lists: every combination's piles are cached);
@@ -366,7 +366,7 @@ RESET_OPTIONS["VibroResonantDrive-v0"] = lambda k: {"pile_index": 100 + k % 4}
 # (J_ref, J_random) at medium on test_interp: 8 episodes of evaluate(..., episodes=8) (seeds
 # 10000-10007); J_ref agents/resonant_reference.reference(), J_random random_policy(seed=0);
 # episode sd 25.68 and 94.92 (docs/tasks.md, "VibroResonantDrive-v0")
-REFERENCES[("VibroResonantDrive-v0", "medium", "test_interp")] = (-132.77, -425.32)
+REFERENCES[("VibroResonantDrive-v0", "medium", "test_interp")] = (-135.16, -417.43)
 
 
 @register_metrics("VibroResonantDrive-v0",
