@@ -74,7 +74,11 @@ SMALL = {"VibroConveyor-v0": dict(n_particles=8, stiffness_scale=100.0, control_
              stiffness_scale=100.0, control_interval=0.02,
              scene_overrides=dict(n_particles=16, trough_length=0.06, fill_width=0.06,
                                   gate_height=0.021, gate_x=0.021, hopper_head=0.0,
-                                  hopper_capacity=8, hopper_fill=8))}
+                                  hopper_capacity=8, hopper_fill=8)),
+         # the surge task dumps into its own hopper (tests/test_mass_balance.py's tiny surge)
+         "VibroSurge-v0": dict(stiffness_scale=100.0, control_interval=0.02,
+                               scene_overrides=dict(n_particles=24, hopper_capacity=8),
+                               task_options=dict(dump_size=(2, 4), dump_interval=(0.1, 0.3)))}
 OPTIONS = dict(flat_ratio=0.64, friction_pp=0.4, friction_pw=0.3, restitution_pp=0.5,
                restitution_pw=0.7, n_particles=10, trough_angle_deg=3.0)
 RANDOM = dict(flat_ratio=(0.7, 0.9), friction_pp=(0.4, 0.6), friction_pw=(0.2, 0.3),
