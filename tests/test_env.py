@@ -412,3 +412,12 @@ def test_plant_split_draws_disjoint_shapes_and_rejects_unknown_splits():
         else:
             assert all(0.2 <= f <= 0.3 for f in frictions) and all(abs(a) <= 2 for a in angles)
     assert not (seen["train"] & seen["test_interp"]) and not (seen["train"] & seen["test_extrap"])
+
+
+def test_explicit_kwargs_win_over_the_plant_split():
+    """An env made with friction_pw= and a plant split keeps the user's friction; the split
+    still draws the shape and the incline."""
+    env = make(plant_split="test_extrap", n_particles=12, friction_pw=0.4)
+    _, info = env.reset(seed=0, options={"pile_index": 100})
+    assert info["friction_pw"] == 0.4
+    assert info["flat_ratio"] == 0.72 and abs(info["trough_angle_deg"]) == 3.0

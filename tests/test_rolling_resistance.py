@@ -116,3 +116,7 @@ def test_rolling_resistance_is_validated():
         small_scene(rolling_resistance=-0.1)
     with pytest.raises(ValueError, match="rolling_resistance"):
         small_scene(rolling_resistance=1.5)
+    with pytest.raises(ValueError, match="rolling_resistance.*rotation"):
+        small_scene(rolling_resistance=0.1, rotation=False)
+    with pytest.raises(ValueError, match="rolling_resistance.*cundall_strack"):
+        small_scene(rolling_resistance=0.1, friction_model="cundall_strack")

@@ -148,6 +148,12 @@ class Scene:
                   f"must be >= one particle diameter 2*major_radius ({2 * self.major_radius!r} m)")
         if self.has_hopper:
             self._check_hopper()
+        if self.rolling_resistance > 0 and not (self.rotation and self.friction_model == "coulomb"):
+            # the torque needs spin, and its one-step cap uses the contact counts that only
+            # the implicit Coulomb law keeps (vibrogym.dem.contacts.rolling_torque)
+            _fail("rolling_resistance", self.rolling_resistance,
+                  "must be 0 unless rotation = true and friction_model = 'coulomb' "
+                  f"(here rotation = {self.rotation!r}, friction_model = {self.friction_model!r})")
         if self.is_periodic and self.trough_length < 8.0 * self.major_radius:
             _fail("trough_length", self.trough_length,
                   f"must be >= 8*major_radius ({8 * self.major_radius!r} m) when "

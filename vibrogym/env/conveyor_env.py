@@ -389,10 +389,13 @@ class VibroConveyorEnv(gym.Env):
         if unknown:
             raise ValueError("unknown reset option(s) " + ", ".join(map(repr, unknown))
                              + "; allowed: " + ", ".join(allowed))
-        params = dict(self.params)
-        if self.cfg.plant_split is not None:     # a plant of the split (own rng stream)
-            params.update(draw_plant(self.cfg.plant_split, self.scene.trough_angle_deg,
-                                     self.np_random.spawn(1)[0], self.cfg.task_options))
+        params = {}
+        if self.cfg.plant_split is not None:     # a plant of the split (own rng stream);
+            # the env's explicit kwargs and scene_overrides win over its draws
+            drawn = draw_plant(self.cfg.plant_split, self.scene.trough_angle_deg,
+                               self.np_random.spawn(1)[0], self.cfg.task_options)
+            params.update({k: v for k, v in drawn.items() if k not in self._explicit})
+        params.update(self.params)
         params.update(core.draw_randomized(self.randomize, self.np_random))
         params.update({k: options[k] for k in PHYSICAL_PARAMS if k in options})
         try:

@@ -18,7 +18,8 @@ continuous parameters; ``test_extrap`` lies outside the training set in every pa
 The episode's pile is settled with the nominal friction and incline of that shape and
 placed onto the drawn plant (the continuous parameters cost no settling); it relaxes
 under them in the first steps.  ``None`` (the default) runs the nominal plant.
-Reset options and ``randomize`` win over the split's draws.
+The env's explicit physical kwargs and ``scene_overrides`` fields, ``randomize`` and reset
+options win over the split's draws (in that order of increasing precedence).
 """
 from __future__ import annotations
 
