@@ -421,3 +421,14 @@ def test_explicit_kwargs_win_over_the_plant_split():
     _, info = env.reset(seed=0, options={"pile_index": 100})
     assert info["friction_pw"] == 0.4
     assert info["flat_ratio"] == 0.72 and abs(info["trough_angle_deg"]) == 3.0
+
+
+@pytest.mark.parametrize("env_id", ["VibroFeedRate-v0", "VibroDosing-v0", "VibroResonantDrive-v0",
+                                    "VibroSurge-v0"])
+def test_task_options_and_difficulty_kwarg_must_agree(env_id):
+    """A task_options dict naming another level than difficulty= is a ValueError (no silent
+    mix of two levels' disturbances); the same level, or none, is accepted."""
+    with pytest.raises(ValueError, match="difficulty"):
+        gym.make(env_id, difficulty="easy", task_options={"difficulty": "hard"})
+    env = gym.make(env_id, difficulty="easy", task_options={"difficulty": "easy"})
+    assert env.unwrapped.cfg.difficulty == "easy"

@@ -39,12 +39,14 @@ SI units (kg, s, m).
 """
 from __future__ import annotations
 
+
 import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from .. import validation as V
+from .plugins import merge_difficulty, check_same_difficulty
 from ..benchmark import REFERENCES, RESET_OPTIONS, register_metrics
 from ..contact_params import damping_ratio
 from ..dem import layout as L
@@ -168,7 +170,8 @@ class DosingConfig:
         if spec is None:
             spec = {}
         if isinstance(spec, cls):
-            return spec if difficulty is None else replace(spec, difficulty=difficulty)
+            check_same_difficulty('task_options', spec, difficulty)
+            return spec
         if not isinstance(spec, dict):
             V.invalid("task_options", spec, "None, a DosingConfig or a dict of its fields")
         unknown = sorted(set(spec) - {f.name for f in fields(cls)})
@@ -176,8 +179,7 @@ class DosingConfig:
             V.invalid("task_options", spec, "a dict of DosingConfig fields (unknown: "
                       + ", ".join(map(repr, unknown)) + ")")
         spec = dict(spec)
-        if difficulty is not None:
-            spec.setdefault("difficulty", difficulty)
+        spec = merge_difficulty('task_options', spec, difficulty)
         return cls(**spec)
 
     def scale_config(self, scale=None):

@@ -41,6 +41,7 @@ reference returns are registered there too.  SI units (kg, s, m).
 """
 from __future__ import annotations
 
+
 import math
 from collections import deque
 from dataclasses import dataclass, fields, replace
@@ -48,6 +49,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from .. import validation as V
+from .plugins import merge_difficulty, check_same_difficulty
 from ..contact_params import damping_ratio
 from ..dem import layout as L
 from ..plant import ScaleConfig
@@ -133,7 +135,8 @@ class FeedRateConfig:
         if spec is None:
             spec = {}
         if isinstance(spec, cls):
-            return spec if difficulty is None else replace(spec, difficulty=difficulty)
+            check_same_difficulty('feed_rate', spec, difficulty)
+            return spec
         if not isinstance(spec, dict):
             V.invalid("feed_rate", spec, "None, a FeedRateConfig or a dict of its fields")
         unknown = sorted(set(spec) - {f.name for f in fields(cls)})
@@ -141,8 +144,7 @@ class FeedRateConfig:
             V.invalid("feed_rate", spec, "a dict of FeedRateConfig fields (unknown: "
                       + ", ".join(map(repr, unknown)) + ")")
         spec = dict(spec)
-        if difficulty is not None:
-            spec.setdefault("difficulty", difficulty)
+        spec = merge_difficulty('feed_rate', spec, difficulty)
         return cls(**spec)
 
     def scale_config(self, scale=None):

@@ -34,7 +34,10 @@ from __future__ import annotations
 
 from importlib import import_module
 
-__all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin"]
+from .. import validation as V
+
+__all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin", "merge_difficulty",
+           "check_same_difficulty"]
 
 TASK_PLUGINS = {
     "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
@@ -52,3 +55,23 @@ def plugin_config(task: str):
     """The options class of plugin task ``task`` (imported on first use)."""
     module, name = TASK_PLUGINS[task].split(":")
     return getattr(import_module(module), name)
+
+
+def merge_difficulty(where: str, spec: dict, difficulty) -> dict:
+    """A task-options dict with the env's ``difficulty`` kwarg (None: the dict's own); a
+    dict whose ``difficulty`` names another level is a ``ValueError`` (never a silent mix)."""
+    if difficulty is None:
+        return spec
+    given = spec.get("difficulty")
+    if given is not None and given != difficulty:
+        V.invalid(f"{where}['difficulty']", given,
+                  f"the env's difficulty = {difficulty!r} or left out")
+    return dict(spec, difficulty=difficulty)
+
+
+def check_same_difficulty(where: str, options, difficulty) -> None:
+    """An options *instance* already holds its level's disturbance values: the env's
+    ``difficulty`` kwarg must be None or that level (``ValueError`` otherwise)."""
+    if difficulty is not None and difficulty != options.difficulty:
+        V.invalid(where, options, f"options of difficulty {difficulty!r} (this instance is "
+                  f"{options.difficulty!r}; pass a dict of fields to re-resolve the level)")

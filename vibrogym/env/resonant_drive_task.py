@@ -58,12 +58,14 @@ larger than the conveying velocity, so it is no usable velocity measurement here
 """
 from __future__ import annotations
 
+
 import math
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 from .. import validation as V
+from .plugins import merge_difficulty, check_same_difficulty
 from ..dem import layout as L
 from ..measurement import conveying_velocity, snapshot
 from ..plant.sensors import Sensor, SensorConfig, SensorSuite, power_scale
@@ -172,7 +174,8 @@ class ResonantDriveConfig:
         if spec is None:
             spec = {}
         if isinstance(spec, cls):
-            return spec if difficulty is None else replace(spec, difficulty=difficulty)
+            check_same_difficulty('task_options', spec, difficulty)
+            return spec
         if not isinstance(spec, dict):
             V.invalid("task_options", spec, "None, a ResonantDriveConfig or a dict of its fields")
         unknown = sorted(set(spec) - {f.name for f in fields(cls)})
@@ -180,8 +183,7 @@ class ResonantDriveConfig:
             V.invalid("task_options", spec, "a dict of ResonantDriveConfig fields (unknown: "
                       + ", ".join(map(repr, unknown)) + ")")
         spec = dict(spec)
-        if difficulty is not None:
-            spec.setdefault("difficulty", difficulty)
+        spec = merge_difficulty('task_options', spec, difficulty)
         return cls(**spec)
 
     def scale_config(self, scale=None):

@@ -48,6 +48,7 @@ adds no entry.  Privileged: entries 1-2 are ``hopper_level`` (/ capacity) and
 """
 from __future__ import annotations
 
+
 import math
 from collections import deque
 from dataclasses import dataclass, fields, replace
@@ -55,6 +56,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from .. import validation as V
+from .plugins import merge_difficulty
 from ..plant import MassLedger, ScaleConfig
 from ..plant.hopper import reservoir_state, restore_reservoir
 from ..plant.sensors import SensorConfig, SensorSuite
@@ -177,8 +179,7 @@ class SurgeConfig:
             V.invalid("task_options", spec, "a dict of SurgeConfig fields (unknown: "
                       + ", ".join(map(repr, unknown)) + ")")
         spec = dict(spec)
-        if difficulty is not None:
-            spec.setdefault("difficulty", difficulty)
+        spec = merge_difficulty('task_options', spec, difficulty)
         return cls(**spec)
 
     @property
