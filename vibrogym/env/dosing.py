@@ -274,9 +274,12 @@ class DosingTask:
                        else np.zeros(n))
         self.lots = {}                       # fill index -> relative friction of the new lot
         if self.disturbances and n > 1:
-            for _ in range(opts.lot_changes):
+            for _ in range(min(opts.lot_changes, n - 1)):    # distinct fills (redraw a taken one)
                 sign = 1.0 if rng.random() < 0.5 else -1.0
-                self.lots[int(rng.integers(1, n))] = 1.0 + sign * opts.lot_size
+                fill = int(rng.integers(1, n))
+                while fill in self.lots:
+                    fill = int(rng.integers(1, n))
+                self.lots[fill] = 1.0 + sign * opts.lot_size
         self.laser_rng = rng.spawn(1)[0]
         self.fill = 0                        # index of the fill in progress
         self.value = self.targets[0]         # target (kg) of the fill in progress
@@ -348,7 +351,7 @@ class DosingTask:
         # two identical steps' infos compare unequal)
         terms = {"fill_closed": False, "fill_target": 0.0, "fill_delivered": 0.0,
                  "fill_reading": 0.0, "fill_time": 0.0, "fill_within": False,
-                 "fill_timeout": False, "reward_time": 0.0, "reward_error": 0.0,
+                 "fill_mpd": 0.0, "fill_timeout": False, "reward_time": 0.0, "reward_error": 0.0,
                  "reward_underfill": 0.0}
         if reason is not None:
             target, mass = self.value, float(scale.landed_mass)
@@ -366,7 +369,8 @@ class DosingTask:
             self.last_close = rec
             terms.update(fill_closed=True, fill_target=target, fill_delivered=mass,
                          fill_reading=rec["reading"], fill_time=t_fill,
-                         fill_within=bool(rec["within"]), fill_timeout=rec["timeout"],
+                         fill_within=bool(rec["within"]), fill_mpd=mpd,
+                         fill_timeout=rec["timeout"],
                          reward_time=r_time, reward_error=r_err, reward_underfill=r_under)
             scale.tare()                             # the container leaves
             if env.sim.scene.has_hopper:
@@ -426,7 +430,7 @@ REFERENCES[(ENV_ID, "medium", "test_interp")] = (-14.983, -246.585)
 
 
 @register_metrics(ENV_ID, record=("fill_closed", "fill_target", "fill_delivered", "fill_time",
-                                  "fill_within", "fill_timeout", "particle_mass"))
+                                  "fill_within", "fill_mpd", "fill_timeout", "particle_mass"))
 def fill_metrics(episode) -> dict:
     """Per episode over its closed fills: ``mean_fill_time`` (s), ``within_tolerance``
     (fraction of fills with |M - M*| <= MPD), ``mean_bias`` (kg, mean M - M*),
@@ -438,8 +442,7 @@ def fill_metrics(episode) -> dict:
                 "bias_over_mpd": math.nan, "timeouts": math.nan, "fills": 0}
     target = np.asarray(info["fill_target"], dtype=float)[closed]
     delivered = np.asarray(info["fill_delivered"], dtype=float)[closed]
-    m_p = float(np.asarray(info["particle_mass"], dtype=float)[closed][0])
-    mpd = np.array([max_permissible_deviation(t, m_p) for t in target])
+    mpd = np.asarray(info["fill_mpd"], dtype=float)[closed]     # at the episode's class
     bias = float(np.mean(delivered - target))
     return {"mean_fill_time": float(np.mean(np.asarray(info["fill_time"], dtype=float)[closed])),
             "within_tolerance": float(np.mean(np.asarray(info["fill_within"], dtype=bool)[closed])),
