@@ -307,6 +307,9 @@ class VibroConveyorEnv(gym.Env):
       corner of the action box.  ``VibroSurge-v0`` (task ``"surge"``,
       :mod:`vibrogym.env.surge`) replaces it: a steady output rate from random dumps into a
       finite hopper, where the mass balance fixes the mean output.
+      ``VibroFeedRate-v0`` changed before its first benchmark release (issue 15): control
+      interval 0.1 -> 0.05 s, 300 -> 600 steps (still 30 s), scene ``feeder`` -> ``feed_rate``
+      (a 0.12 m trough); returns of the earlier build are not comparable.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
