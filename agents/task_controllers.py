@@ -144,6 +144,10 @@ CONTROLLERS: dict[str, dict] = {
         "oracle": _dosing("oracle"),
         "constants": _dosing_constants(),
         "spec": _dosing_spec,
+        # a fill times out after 0.1 s, so a 5-step episode closes fills (rewards are paid
+        # at a close only)
+        "smoke_kwargs": {"stiffness_scale": 100.0, "max_episode_steps": 5,
+                         "task_options": {"timeout": 0.1, "off_time": 0.05}},
     },
     "VibroResonantDrive-v0": {
         "reference": _resonant("reference"),

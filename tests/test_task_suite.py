@@ -139,7 +139,8 @@ def test_mass_balance_closes_every_step(env_id):
         c = info["mass_balance_counts"]
         assert sum(c[p] for p in ("hopper", "trough", "falling", "scale", "removed")) == c["total"]
         assert c["trough"] == info["n_active"]
-        assert c["total"] - total == info.get("refilled", 0)
+        # the documented refills: feed-rate / dosing top-ups ("refilled"), surge's dumps
+        assert c["total"] - total == info.get("refilled", 0) + info.get("dumped", 0)
         total = c["total"]
         mass = info["mass_balance"]
         assert mass["total"] == pytest.approx(c["total"] * env.unwrapped.sim.scene.particle_mass)
@@ -160,7 +161,10 @@ def test_evaluate_random_and_constant_policies(env_id):
     assert rand.score == pytest.approx(100 * (rand.mean_return + 3.0) / 2.0)
     if env_id in METRICS:
         assert set(rand.metrics) == set(rand.episode_metrics[0])
-        assert all(np.isfinite(v) for v in rand.metrics.values())
+        # a metric undefined on a 5-step episode (e.g. feed rate's repeatability: no held
+        # setpoint) is NaN, never infinite; at least one is defined
+        assert not any(np.isinf(v) for v in rand.metrics.values())
+        assert any(np.isfinite(v) for v in rand.metrics.values())
     action = (TC.constants(env_id) if env_id in TC.CONTROLLERS else [[0.0, 0.0]])[0]
     const = evaluate(env_id, constant_policy(action), episodes=1, env_kwargs=kw)
     assert const.score is None and np.isfinite(const.mean_return)
