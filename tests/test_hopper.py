@@ -246,3 +246,56 @@ def test_gate_edge_depth_is_the_point_to_boundary_distance():
         assert overlap == pytest.approx(depth + EDGE_RADIUS, abs=1e-8)
         # the contact point lies between the point and the boundary along the normal
         assert np.hypot(ax - dx, ay - dy) == pytest.approx(0.5 * overlap, abs=1e-8)
+
+
+def test_free_slot_margin_bounds_when_a_slot_can_come_free():
+    """The stepper skips the inlet's slot scan while every active particle has moved less
+    than half the scan's clearance margin (``inlet_scan_due``): no displacement that small
+    can free a slot, and moving a slot's blockers away by just over it does."""
+    from vibrogym.dem.inlet import free_slot, inlet_scan_due
+    sim = vg.Simulation(hopper_scene(n_particles=60, min_insertion_interval=0.002), seed=1,
+                        settle=False)
+    sim.set_drive(*DRIVE)
+    st, prm = sim.world.state, sim.world.prm
+    for _ in range(200):                                 # until the chute is choked
+        sim.advance(0.01)
+        ves_x, ves_y = sim.vessel[:2]
+        r = float(st[L.P_R, np.flatnonzero(st[L.P_RESERVOIR])[0]])
+        k, margin = free_slot(st, prm, ves_x, ves_y, r)
+        if k == -1:
+            break
+    assert k == -1 and margin > 0.0                     # choked: every slot blocked
+    assert not inlet_scan_due(margin, 0.49 * margin) and inlet_scan_due(margin, 0.5 * margin)
+    assert inlet_scan_due(-1.0, 0.0)
+    act = np.flatnonzero(st[L.P_ACTIVE])
+    rng = np.random.default_rng(0)
+    for _ in range(200):                                 # random moves shorter than the margin
+        moved = st.copy()
+        ang = rng.uniform(0.0, 2.0 * np.pi, act.size)
+        step = 0.999 * margin * rng.uniform(0.0, 1.0, act.size)
+        moved[L.P_X, act] += step * np.cos(ang)
+        moved[L.P_Y, act] += step * np.sin(ang)
+        assert free_slot(moved, prm, ves_x, ves_y, r)[0] == -1
+    # the critical slot: its blockers pushed radially out by just over the margin free it
+    slots = inlet_slots(sim.scene)
+    freed = 0
+    for s in range(len(slots)):
+        moved = st.copy()
+        sx, sy = ves_x + slots[s, 0], ves_y + slots[s, 1]
+        dx, dy = moved[L.P_X, act] - sx, moved[L.P_Y, act] - sy
+        dist = np.hypot(dx, dy)
+        depth = st[L.P_R, act] + r - dist
+        blockers = depth > 0
+        if not blockers.any() or depth[blockers].max() > margin * (1 + 1e-9):
+            continue
+        for factor in (0.99, 1.01):       # the margin is tight: just under stays blocked
+            trial = moved.copy()
+            push = margin * factor / dist[blockers]
+            trial[L.P_X, act[blockers]] += dx[blockers] * push
+            trial[L.P_Y, act[blockers]] += dy[blockers] * push
+            k2, _ = free_slot(trial, prm, ves_x, ves_y, r)
+            if factor < 1.0:
+                assert k2 == -1
+            else:
+                freed += k2 >= 0
+    assert freed >= 1

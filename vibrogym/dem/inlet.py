@@ -84,51 +84,73 @@ def slot_centre(k, n_cols, n_rows, gate_x, gate_h, r):
 
 @nb.njit(cache=True, error_model="numpy")
 def free_slot(state, prm, ves_x, ves_y, r):
-    """Index of the lowest free insertion slot for a particle of semi-major axis r, or -1."""
+    """Lowest free insertion slot for a particle of semi-major axis r, and a clearance.
+
+    Returns (k, margin): k the index of the lowest free slot, or -1 when every slot is
+    blocked; then ``margin`` (m) is the smallest, over the slots, of the deepest blocker's
+    overlap ``r_j + r - |c_j - s|`` with the slot: no slot can come free before some
+    active particle has moved more than ``margin`` relative to the vessel (the stepper
+    skips the scan until then, :func:`inlet_scan_due`).  ``margin`` is -1 when k >= 0
+    or there are no slots.
+    """
     gate_x = prm[K_INLET_GATE_X]
     gate_h = prm[K_INLET_GATE_H] + prm[K_INLET_HEAD]     # the slots' top
     n_cols, n_rows = slot_grid(gate_x, gate_h, r)
     n_slots = min(n_cols * n_rows, MAX_SLOTS)
     if n_slots <= 0:
-        return -1
-    blocked = 0
-    full = (1 << n_slots) - 1 if n_slots < 64 else -1
+        return -1, -1.0
     act = state[P_ACTIVE]
-    for j in range(state.shape[1]):
-        if act[j] == 0.0:
-            continue
-        reach = state[P_R, j] + r
-        xj = state[P_X, j] - ves_x
-        yj = state[P_Y, j] - ves_y
-        if xj >= gate_x + reach or yj >= gate_h + reach:   # cheap rejection: clear of the slots
-            continue
-        for k in range(n_slots):
-            sx, sy = slot_centre(k, n_cols, n_rows, gate_x, gate_h, r)
-            dx = xj - sx
-            dy = yj - sy
-            if dx * dx + dy * dy < reach * reach:
-                blocked |= 1 << k
-        if blocked == full:
-            return -1
-    for k in range(n_slots):
-        if blocked & (1 << k) == 0:
-            return k
-    return -1
+    n = state.shape[1]
+    margin = 1e300
+    for k in range(n_slots):          # bottom row first, from the back wall: the lowest first
+        sx, sy = slot_centre(k, n_cols, n_rows, gate_x, gate_h, r)
+        deepest = 0.0
+        for j in range(n):
+            if act[j] == 0.0:
+                continue
+            reach = state[P_R, j] + r
+            dx = state[P_X, j] - ves_x - sx
+            dy = state[P_Y, j] - ves_y - sy
+            if dx >= reach or dy >= reach or dx <= -reach or dy <= -reach:
+                continue                 # cheap rejection
+            d2 = dx * dx + dy * dy
+            if d2 < reach * reach:
+                depth = reach - math.sqrt(d2)
+                if depth > deepest:
+                    deepest = depth
+        if deepest <= 0.0:
+            return k, -1.0
+        if deepest < margin:
+            margin = deepest
+    return -1, margin
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def inlet_scan_due(margin, moved):
+    """Whether :func:`hopper_inlet` must look for a free slot: always when the last scan's
+    clearance ``margin`` is unknown (< 0), else once the particles may have moved,
+    relative to the vessel, by half of it (``moved``: a bound, m, summed since that scan;
+    the factor 2 keeps round-off from ever skipping a slot that an exact scan would find).
+    A skipped step is one where the scan would have found every slot blocked: the
+    insertions are exactly those of scanning every step."""
+    return margin < 0.0 or moved >= 0.5 * margin
 
 
 @nb.njit(cache=True, error_model="numpy")
 def hopper_inlet(state, istate, diag, prm, ves_x, ves_y, ves_vx, ves_vy):
     """Insert one reservoir particle if the rule of the module docstring allows it.
 
-    Returns the inserted particle's index, or -1.  Call after the drift, with the
-    vessel's displacement and velocity at the new time ``diag[D_TIME]``.
+    Returns (the inserted particle's index or -1, the clearance margin of
+    :func:`free_slot`: > 0 only when it scanned and found every slot blocked).  Call
+    after the drift, with the vessel's displacement and velocity at the new time
+    ``diag[D_TIME]``.
     """
     if istate[I_RESERVOIR] <= 0:
-        return -1
+        return -1, -1.0
     t = diag[D_TIME]
     # the 1e-9 dt slack keeps an interval of a whole number of steps from losing one to rounding
     if t - diag[D_LAST_INSERT] < prm[K_INLET_INTERVAL] - 1e-9 * prm[K_DT]:
-        return -1
+        return -1, -1.0
     n = state.shape[1]
     i = -1
     for k in range(n):
@@ -137,11 +159,11 @@ def hopper_inlet(state, istate, diag, prm, ves_x, ves_y, ves_vx, ves_vy):
             break
     if i < 0:             # counter out of step with the rows: trust the rows
         istate[I_RESERVOIR] = 0
-        return -1
+        return -1, -1.0
     r = state[P_R, i]
-    k = free_slot(state, prm, ves_x, ves_y, r)
+    k, margin = free_slot(state, prm, ves_x, ves_y, r)
     if k < 0:
-        return -1
+        return -1, margin
     gate_x = prm[K_INLET_GATE_X]
     gate_h = prm[K_INLET_GATE_H] + prm[K_INLET_HEAD]
     n_cols, n_rows = slot_grid(gate_x, gate_h, r)
@@ -176,7 +198,7 @@ def hopper_inlet(state, istate, diag, prm, ves_x, ves_y, ves_vx, ves_vy):
     istate[I_NINSERTED] += 1
     istate[I_FORCE_REBUILD] = 1
     diag[D_LAST_INSERT] = t
-    return i
+    return i, -1.0
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")

@@ -43,7 +43,7 @@ import numba as nb
 from .contacts import compute_forces  # noqa: F401  (public entry point, re-exported)
 from .drive import ramp_done, steady_constants, steady_vessel_kinematics, vessel_kinematics
 from .geometry import rotate_unit
-from .inlet import gate_forces, hopper_inlet
+from .inlet import gate_forces, hopper_inlet, inlet_scan_due
 from .layout import *  # noqa: F401,F403  (row and index names)
 from .neighbors import build_pairs
 from .tray import tray_close, tray_init_force, tray_kick_drift, tray_vessel
@@ -219,7 +219,15 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
     to_guard = guard_every - istate[I_STEP] % guard_every if guard_every > 0 else -1
     steady = ramp_done(diag[D_TIME], drive)
     amp, omega, cb, sb = steady_constants(drive)
+    # the inlet's scan for a free slot (.inlet) is skipped while no slot can have come free:
+    # slot_margin is the last scan's clearance (-1: unknown, scan), moved a bound on how far
+    # any active particle has moved relative to the vessel since (m)
+    slot_margin = -1.0
+    moved = 0.0
+    prev_ves_x = 0.0
+    prev_ves_y = 0.0
     for step in range(n_steps):
+        v2_max = 0.0
         if istate[I_FORCE_REBUILD] == 1:
             if not build_pairs(state, pairs, pdata, pairs2, pdata2, cells, istate, skin,
                                periodic_length):
@@ -262,6 +270,8 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
                 state[P_KW, i] = kw
                 state[P_W, i] = w + kw
             v2 = vx * vx + vy * vy
+            if v2 > v2_max:
+                v2_max = v2
             if not (v2 <= speed2 and math.isfinite(state[P_X, i]) and math.isfinite(state[P_Y, i])
                     and math.isfinite(state[P_TH, i])):
                 _fail(istate, ERR_NONFINITE if not math.isfinite(v2 + state[P_X, i] + state[P_Y, i]
@@ -277,11 +287,23 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             ves_x, ves_y, ves_vx, ves_vy = steady_vessel_kinematics(t, drive, amp, omega, cb, sb)
         else:
             ves_x, ves_y, ves_vx, ves_vy = vessel_kinematics(t, drive)
+        if hopper:
+            left_before = istate[I_NDISCHARGED] + istate[I_NLOST_LEFT]
         _apply_boundaries(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy)
         if hopper:   # inlet (see .inlet): insertion, then the gate's forces after the others
-            k_in = hopper_inlet(state, istate, diag, prm, ves_x, ves_y, ves_vx, ves_vy)
-            if k_in >= 0:   # the energy it brings in, as a re-feed in the ledger
-                diag[D_E_REMOVED] -= particle_energy(state, k_in, prm[K_GX], prm[K_GY])
+            # this step's displacements: |v dt| of the drift, and the vessel's
+            moved += math.sqrt(v2_max) * dt + math.sqrt((ves_x - prev_ves_x) ** 2
+                                                        + (ves_y - prev_ves_y) ** 2)
+            prev_ves_x = ves_x
+            prev_ves_y = ves_y
+            if istate[I_NDISCHARGED] + istate[I_NLOST_LEFT] != left_before:
+                slot_margin = -1.0      # a particle left: it may have blocked a slot
+            if inlet_scan_due(slot_margin, moved):
+                k_in, slot_margin = hopper_inlet(state, istate, diag, prm, ves_x, ves_y,
+                                                 ves_vx, ves_vy)
+                moved = 0.0
+                if k_in >= 0:   # the energy it brings in, as a re-feed in the ledger
+                    diag[D_E_REMOVED] -= particle_energy(state, k_in, prm[K_GX], prm[K_GY])
         power = compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx,
                                ves_vy, dt)
         if hopper:
