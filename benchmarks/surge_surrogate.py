@@ -21,15 +21,24 @@ M = 0.00606          # kg per particle (p = 0.81)
 
 
 def episode(policy, seed, C=80, size=(10, 40), interval=(2, 4), ratio=2.5, changing=True,
-            spread=None, T=30.0, dt=0.1, level_noise=3.0, level_delay=2, gain_sd=0.1):
+            spread=None, T=30.0, dt=0.1, level_noise=3.0, level_delay=2, gain_sd=0.1,
+            strata=0):
     """One episode; returns (return, spilt particles, starved s).  ``spread``: the first
-    design (a stationary factor U(1 - spread, 1 + spread)) instead of ``ratio``."""
+    design (a stationary factor U(1 - spread, 1 + spread)) instead of ``ratio``.
+    ``strata`` K > 0: the log-range is cut into K equal strata and every K consecutive
+    segments visit each stratum once, in a random order (``SurgeConfig.supply_strata``)."""
     rng = np.random.default_rng(seed)
+    order = []
 
     def factor():
         if spread is not None:
             return rng.uniform(1 - spread, 1 + spread)
-        return float(np.exp(rng.uniform(-np.log(ratio), np.log(ratio))))
+        u = rng.uniform()
+        if strata:
+            if not order:
+                order.extend(rng.permutation(strata))
+            u = (order.pop(0) + u) / strata
+        return float(np.exp((2 * u - 1) * np.log(ratio)))
     seg_t, seg_c = [0.0], [factor()]
     while changing and seg_t[-1] < T + 5:
         seg_t.append(seg_t[-1] + rng.uniform(8, 12))
@@ -109,3 +118,5 @@ if __name__ == "__main__":
     gates(ratio=2.0)
     gates(ratio=2.5)                           # shipped medium
     gates(ratio=3.0)
+    gates(ratio=2.5, strata=3)                 # each episode visits low, middle and high rates
+    gates(ratio=3.0, strata=3)

@@ -344,8 +344,6 @@ class VibroConveyorEnv(gym.Env):
         self.randomize = core.check_randomize(randomize, self.scene)
         if self.cfg.task in TASK_PLUGINS:    # the difficulty's scale (a dict changes it)
             scale = self.cfg.task_options.scale_config(scale)
-            if hasattr(self.cfg.task_options, "sensor_config") and self.cfg.obs_mode == "sensors":
-                sensors = self.cfg.task_options.sensor_config(sensors)   # e.g. surge's level sensor
         self.scale_config = core.resolve_scale(scale, self.scene)
         dt = scene_dt(self.scene)
         if self.cfg.control_interval < dt:

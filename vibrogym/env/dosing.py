@@ -41,12 +41,12 @@ from __future__ import annotations
 
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .. import validation as V
-from .plugins import merge_difficulty, check_same_difficulty
+from .plugins import level_scale, options_from_spec
 from ..benchmark import REFERENCES, RESET_OPTIONS, register_metrics
 from ..contact_params import damping_ratio
 from ..dem import layout as L
@@ -167,20 +167,7 @@ class DosingConfig:
 
     @classmethod
     def from_spec(cls, spec, difficulty=None) -> "DosingConfig":
-        if spec is None:
-            spec = {}
-        if isinstance(spec, cls):
-            check_same_difficulty('task_options', spec, difficulty)
-            return spec
-        if not isinstance(spec, dict):
-            V.invalid("task_options", spec, "None, a DosingConfig or a dict of its fields")
-        unknown = sorted(set(spec) - {f.name for f in fields(cls)})
-        if unknown:
-            V.invalid("task_options", spec, "a dict of DosingConfig fields (unknown: "
-                      + ", ".join(map(repr, unknown)) + ")")
-        spec = dict(spec)
-        spec = merge_difficulty('task_options', spec, difficulty)
-        return cls(**spec)
+        return options_from_spec(cls, 'task_options', spec, difficulty)
 
     def scale_config(self, scale=None):
         """The env's ``scale`` argument at this difficulty: None -> the level's scale (lag,
@@ -189,14 +176,7 @@ class DosingConfig:
         t = DIFFICULTY[self.difficulty]
         level = ScaleConfig(time_constant=t["scale_tau"], noise_std=t["scale_noise"],
                             drop_height=0.5 * sum(self.drop_range))
-        if scale is None:
-            return level
-        if isinstance(scale, dict):
-            try:
-                return replace(level, **scale)
-            except TypeError as exc:
-                raise ValueError(f"scale = {scale!r} is invalid: {exc}") from None
-        return scale
+        return level_scale(level, scale)
 
     def check_scene(self, scene) -> None:
         """Fills are what leaves over an open right end onto the scale."""

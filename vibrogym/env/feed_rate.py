@@ -44,12 +44,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import validation as V
-from .plugins import merge_difficulty, check_same_difficulty
+from .plugins import level_scale, options_from_spec
 from ..contact_params import damping_ratio
 from ..dem import layout as L
 from ..plant import ScaleConfig
@@ -132,20 +132,7 @@ class FeedRateConfig:
 
     @classmethod
     def from_spec(cls, spec, difficulty=None) -> "FeedRateConfig":
-        if spec is None:
-            spec = {}
-        if isinstance(spec, cls):
-            check_same_difficulty('feed_rate', spec, difficulty)
-            return spec
-        if not isinstance(spec, dict):
-            V.invalid("feed_rate", spec, "None, a FeedRateConfig or a dict of its fields")
-        unknown = sorted(set(spec) - {f.name for f in fields(cls)})
-        if unknown:
-            V.invalid("feed_rate", spec, "a dict of FeedRateConfig fields (unknown: "
-                      + ", ".join(map(repr, unknown)) + ")")
-        spec = dict(spec)
-        spec = merge_difficulty('feed_rate', spec, difficulty)
-        return cls(**spec)
+        return options_from_spec(cls, 'feed_rate', spec, difficulty)
 
     def scale_config(self, scale=None):
         """The env's ``scale`` argument for this difficulty: None -> the level's scale
@@ -153,14 +140,7 @@ class FeedRateConfig:
         fields changed; anything else (False, a ScaleConfig) as given."""
         t = DIFFICULTY[self.difficulty]
         level = ScaleConfig(time_constant=t["scale_tau"], noise_std=t["scale_noise"])
-        if scale is None:
-            return level
-        if isinstance(scale, dict):
-            try:
-                return replace(level, **scale)
-            except TypeError as exc:
-                raise ValueError(f"scale = {scale!r} is invalid: {exc}") from None
-        return scale
+        return level_scale(level, scale)
 
     def check_scene(self, scene) -> None:
         """The mass flow is what leaves over an open right end."""

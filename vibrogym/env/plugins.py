@@ -17,12 +17,13 @@ the tasks of issue 15 beside it) is the generic single / vector env shell plus:
   - ``SENSOR_NAMES``: names of the task's entries of the sensor observation (after the
     instruments, before the validity flags), e.g. ``("setpoint",)``;
 
-  and the methods ``scale_config(scale)`` (the env's ``scale`` argument at this
-  difficulty), optionally ``sensor_suite(sensors)`` (the env's ``sensors`` argument at
-  this difficulty, a :class:`vibrogym.plant.sensors.SensorSuite`), ``check_scene(scene)`` (raise ``ValueError`` for a scene the task cannot
-  run) and ``plant_params(split, rng)`` (task-specific scene fields of a plant drawn for
-  ``plant_split``, see :mod:`vibrogym.env.plant_split`; ``{}`` when none); optionally
-  ``sensor_config(sensors)`` (the env's ``sensors`` argument at this difficulty);
+  and the methods ``from_spec(spec, difficulty)`` (usually :func:`options_from_spec`),
+  ``scale_config(scale)`` (the env's ``scale`` argument at this difficulty, usually
+  :func:`level_scale`), optionally ``sensor_suite(sensors)`` (the env's ``sensors``
+  argument at this difficulty, as a :class:`vibrogym.plant.sensors.SensorSuite`; called in
+  ``obs_mode="sensors"`` only), ``check_scene(scene)`` (raise ``ValueError`` for a scene
+  the task cannot run) and ``plant_params(split, rng)`` (task-specific scene fields of a
+  plant drawn for ``plant_split``, see :mod:`vibrogym.env.plant_split`; ``{}`` when none);
 * a **task object** with the hooks of :mod:`vibrogym.env.feed_rate` (``start``,
   ``before_step``, ``reward``, ``advance``, ``value``, ``privileged_entries``) and
   ``sensor_entries(cfg)`` (the values of ``SENSOR_NAMES``, scaled to about [-1, 1]); it may
@@ -37,7 +38,7 @@ from importlib import import_module
 from .. import validation as V
 
 __all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin", "merge_difficulty",
-           "check_same_difficulty"]
+           "check_same_difficulty", "options_from_spec", "level_scale"]
 
 TASK_PLUGINS = {
     "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
@@ -75,3 +76,39 @@ def check_same_difficulty(where: str, options, difficulty) -> None:
     if difficulty is not None and difficulty != options.difficulty:
         V.invalid(where, options, f"options of difficulty {difficulty!r} (this instance is "
                   f"{options.difficulty!r}; pass a dict of fields to re-resolve the level)")
+
+
+def options_from_spec(cls, where: str, spec, difficulty):
+    """A task's options from the env's ``task_options`` value: None (the defaults), an
+    instance of ``cls`` (its difficulty must agree, :func:`check_same_difficulty`) or a dict
+    of its fields (unknown names and a disagreeing ``difficulty`` are ``ValueError``);
+    ``difficulty``: the env's kwarg (None: the options' own)."""
+    from dataclasses import fields
+    if spec is None:
+        spec = {}
+    if isinstance(spec, cls):
+        check_same_difficulty(where, spec, difficulty)
+        return spec
+    if not isinstance(spec, dict):
+        V.invalid(where, spec, f"None, a {cls.__name__} or a dict of its fields")
+    unknown = sorted(set(spec) - {f.name for f in fields(cls)})
+    if unknown:
+        V.invalid(where, spec, f"a dict of {cls.__name__} fields (unknown: "
+                  + ", ".join(map(repr, unknown)) + ")")
+    return cls(**merge_difficulty(where, dict(spec), difficulty))
+
+
+def level_scale(level, scale):
+    """The env's ``scale`` argument against a difficulty level's scale ``level`` (a
+    :class:`vibrogym.plant.ScaleConfig`): None -> ``level``; a dict -> ``level`` with those
+    fields changed (``ValueError`` for an unknown field); anything else (False, a
+    ScaleConfig) as given."""
+    from dataclasses import replace
+    if scale is None:
+        return level
+    if isinstance(scale, dict):
+        try:
+            return replace(level, **scale)
+        except TypeError as exc:
+            raise ValueError(f"scale = {scale!r} is invalid: {exc}") from None
+    return scale

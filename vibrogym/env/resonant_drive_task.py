@@ -60,12 +60,12 @@ from __future__ import annotations
 
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import validation as V
-from .plugins import merge_difficulty, check_same_difficulty
+from .plugins import options_from_spec
 from ..dem import layout as L
 from ..measurement import conveying_velocity, snapshot
 from ..plant.sensors import Sensor, SensorConfig, SensorSuite, power_scale
@@ -171,20 +171,7 @@ class ResonantDriveConfig:
 
     @classmethod
     def from_spec(cls, spec, difficulty=None) -> "ResonantDriveConfig":
-        if spec is None:
-            spec = {}
-        if isinstance(spec, cls):
-            check_same_difficulty('task_options', spec, difficulty)
-            return spec
-        if not isinstance(spec, dict):
-            V.invalid("task_options", spec, "None, a ResonantDriveConfig or a dict of its fields")
-        unknown = sorted(set(spec) - {f.name for f in fields(cls)})
-        if unknown:
-            V.invalid("task_options", spec, "a dict of ResonantDriveConfig fields (unknown: "
-                      + ", ".join(map(repr, unknown)) + ")")
-        spec = dict(spec)
-        spec = merge_difficulty('task_options', spec, difficulty)
-        return cls(**spec)
+        return options_from_spec(cls, 'task_options', spec, difficulty)
 
     def scale_config(self, scale=None):
         """No discharge scale in the periodic bed: the env's ``scale`` argument as given."""

@@ -42,7 +42,7 @@ constant drive cannot follow the supply's rate changes, so its level drifts into
 starvation.
 
 Sensor observation (the default): the env's sensor suite, with the hopper-level sensor's
-noise, delay and dropout of the difficulty (:meth:`SurgeConfig.sensor_config`); the task
+noise, delay and dropout of the difficulty (:meth:`SurgeConfig.sensor_suite`); the task
 adds no entry.  Privileged: entries 1-2 are ``hopper_level`` (/ capacity) and
 ``mass_flow`` (Q_1s / Q_nom).  SI units (kg, s), counts in particles.
 """
@@ -51,12 +51,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import validation as V
-from .plugins import merge_difficulty
+from .plugins import level_scale, options_from_spec
 from ..plant import MassLedger, ScaleConfig
 from ..plant.hopper import reservoir_state, restore_reservoir
 from ..plant.sensors import SensorConfig, SensorSuite
@@ -165,22 +165,7 @@ class SurgeConfig:
 
     @classmethod
     def from_spec(cls, spec, difficulty=None) -> "SurgeConfig":
-        if spec is None:
-            spec = {}
-        if isinstance(spec, cls):
-            if difficulty is None or difficulty == spec.difficulty:
-                return spec
-            return cls(**{f.name: getattr(spec, f.name) for f in fields(cls)
-                          if f.name not in _TABLE_FIELDS}, difficulty=difficulty)
-        if not isinstance(spec, dict):
-            V.invalid("task_options", spec, "None, a SurgeConfig or a dict of its fields")
-        unknown = sorted(set(spec) - {f.name for f in fields(cls)})
-        if unknown:
-            V.invalid("task_options", spec, "a dict of SurgeConfig fields (unknown: "
-                      + ", ".join(map(repr, unknown)) + ")")
-        spec = dict(spec)
-        spec = merge_difficulty('task_options', spec, difficulty)
-        return cls(**spec)
+        return options_from_spec(cls, 'task_options', spec, difficulty)
 
     @property
     def mean_dump(self) -> float:
@@ -200,26 +185,22 @@ class SurgeConfig:
         """The env's ``scale`` argument: None -> the level's scale (``scale_tau``,
         ``scale_noise``); a dict -> that scale with those fields changed; else as given."""
         level = ScaleConfig(time_constant=self.scale_tau, noise_std=self.scale_noise)
-        if scale is None:
-            return level
-        if isinstance(scale, dict):
-            try:
-                return replace(level, **scale)
-            except TypeError as exc:
-                raise ValueError(f"scale = {scale!r} is invalid: {exc}") from None
-        return scale
+        return level_scale(level, scale)
 
-    def sensor_config(self, sensors=None):
-        """The env's ``sensors`` argument: the level's hopper-level sensor (``level_noise``,
-        ``level_delay``, ``level_dropout``) unless ``sensors`` sets ``hopper_level`` itself
-        (a dict without that key gets it added; a SensorSuite is used as given)."""
+    def sensor_suite(self, sensors=None) -> SensorSuite:
+        """The env's ``sensors`` argument at this difficulty: the level's hopper-level sensor
+        (``level_noise``, ``level_delay``, ``level_dropout``) unless ``sensors`` sets
+        ``hopper_level`` itself (a dict without that key gets it added; a SensorSuite is
+        used as given)."""
+        if isinstance(sensors, SensorSuite):
+            return sensors
         level = SensorConfig(noise_std=self.level_noise, delay=self.level_delay,
                              dropout=self.level_dropout)
         if sensors is None:
-            return {"hopper_level": level}
-        if isinstance(sensors, dict) and "hopper_level" not in sensors:
-            return dict(sensors, hopper_level=level)
-        return sensors
+            sensors = {"hopper_level": level}
+        elif isinstance(sensors, dict) and "hopper_level" not in sensors:
+            sensors = dict(sensors, hopper_level=level)
+        return SensorSuite.from_spec(sensors)
 
     def check_scene(self, scene) -> None:
         """Dumps need a hopper; the output is what leaves over an open right end."""

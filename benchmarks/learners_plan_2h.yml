@@ -1,0 +1,29 @@
+# What one ~2 h background run on one core can afford (session of 2026-12-17: the VM ran the
+# kernels ~4x slower than the speeds in docs/speed.md's first tables, so ~40-60 env steps/s
+# per training process; SAC/TQC ~20 env steps/s with their gradient steps): the entry task
+# with every algorithm, SAC (the sample-efficient candidate) on 3 seeds.  5 evaluation
+# episodes per (controller, seed, split).  Far below benchmarks/learners_plan.yml: a first
+# measured row per algorithm, not a budget that can be expected to reach the reference.
+#   NUMBA_NUM_THREADS=1 python benchmarks/learners.py --plan benchmarks/learners_plan_2h.yml
+episodes: 5
+validation_episodes: 1
+splits: [test_interp, test_extrap]
+tasks:
+  VibroConveyor-v0:
+    difficulties: [null]
+    constants: [[-0.785714, 0.5], [-0.428571, 0.5], [-0.071429, 0.5]]   # 0.05, 0.1, 0.15 mm at 100 Hz
+    learners:
+      sac: {timesteps: 15000, seeds: [0, 1, 2]}
+      ppo: {timesteps: 20000, seeds: [0]}
+      tqc: {timesteps: 10000, seeds: [0]}
+      recurrentppo: {timesteps: 10000, seeds: [0]}
+quick:
+  tasks: [VibroConveyor-v0]
+  episodes: 1
+  validation_episodes: 1
+  timesteps: 64
+  train:
+    ppo: {num_envs: 2, hp: {n_steps: 32, batch_size: 32}}
+    sac: {num_envs: 2, hp: {learning_starts: 16, batch_size: 16}}
+    tqc: {num_envs: 2, hp: {learning_starts: 16, batch_size: 16}}
+    recurrentppo: {num_envs: 2, hp: {n_steps: 32, batch_size: 32}}
