@@ -151,14 +151,13 @@ def register_metrics(env_id: str, record: Iterable[str] = ()):
 
 
 def drive_metrics(episode: Episode, low: float = -1.0, high: float = 1.0) -> dict:
-    """Drive use: ``drive_total_variation`` (sum over steps of the L1 change of the
-    applied action, clipped to [low, high], in action units) and ``share_at_bounds``
-    (fraction of intervals with an action entry at a bound)."""
-    u = np.clip(np.asarray(episode.actions, dtype=float).reshape(episode.steps, -1), low, high)
-    tv = float(np.abs(np.diff(u, axis=0)).sum()) if episode.steps > 1 else 0.0
-    at = np.any((u <= low + 1e-6) | (u >= high - 1e-6), axis=1)
-    return {"drive_total_variation": tv,
-            "share_at_bounds": float(at.mean()) if episode.steps else float("nan")}
+    """Drive use under the tasks' metric names: ``drive_total_variation`` (sum over steps of
+    the L1 change of the applied action, clipped to [low, high], in action units) and
+    ``share_at_bounds`` (fraction of intervals with an action entry within 1e-6 of a
+    bound): :func:`action_metrics` with a zero-width bound band."""
+    m = action_metrics(episode, low, high, tolerance=1e-6 / (high - low))
+    return {"drive_total_variation": m["action_tv"] * 0.5 * (high - low),
+            "share_at_bounds": m["at_bounds"]}
 
 
 def action_metrics(episode: Episode, low, high, tolerance: float = AT_BOUNDS_TOLERANCE) -> dict:
