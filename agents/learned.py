@@ -4,12 +4,11 @@ This module owns what a trained model directory is and how it drives an env:
 
 * :data:`ALGOS` -- ``--algo`` name -> (module, class, default policy) of the
   Stable-Baselines3 / sb3-contrib algorithms: ``ppo``, ``sac``, ``tqc``, ``recurrentppo``.
-* :class:`LearnedPolicy` -- a :class:`vibrogym.control.Controller` over a model:
-  observations normalised with the saved ``VecNormalize`` statistics (fixed), stacked
-  over the last ``frame_stack`` intervals as SB3's ``VecFrameStack`` does (zeros before
-  the episode's first observation, newest last; normalisation before stacking, as
-  rl-zoo3 wraps them), the LSTM state of a recurrent policy carried across steps and
-  reset with the episode; deterministic actions.
+* :class:`LearnedPolicy` -- :class:`vibrogym.control.SB3Policy` (the one Controller over
+  an SB3 model): observations normalised with the saved ``VecNormalize`` statistics
+  (fixed), stacked over the last ``frame_stack`` intervals as SB3's ``VecFrameStack``
+  does, the LSTM state of a recurrent policy carried across steps and reset with the
+  episode; deterministic actions.
 * :func:`load_learner` -- a model directory (``model.zip``, optional ``vecnormalize.pkl``,
   ``train.json``) as ``(LearnedPolicy, record)``; raises :class:`LearnerError` (a
   ``ValueError``, one line) when something is missing or unreadable.
@@ -25,7 +24,7 @@ import pickle
 from importlib import import_module
 from pathlib import Path
 
-import numpy as np
+from vibrogym.control import SB3Policy
 
 __all__ = ["ALGOS", "algo_class", "LearnedPolicy", "load_learner", "load_record", "LearnerError"]
 
@@ -56,66 +55,10 @@ def algo_class(algo: str):
         raise ValueError(f"algo = {algo!r} needs {module}: pip install -e '.[rl]'") from None
 
 
-class LearnedPolicy:
-    """A trained SB3 / sb3-contrib model as a Controller (see the module docstring).
-
-    ``normalize``: a ``VecNormalize`` (or None); ``frame_stack``: the number of stacked
-    observations the model was trained on (1 = none); ``recurrent``: carry an LSTM state.
-    """
-
-    def __init__(self, model, normalize=None, frame_stack: int = 1, recurrent: bool = False):
-        if not callable(getattr(model, "predict", None)):
-            raise ValueError(f"model = {model!r} is invalid: an object with predict()")
-        if normalize is not None:
-            normalize.training = False
-            normalize.norm_reward = False
-        if int(frame_stack) < 1:
-            raise ValueError(f"frame_stack = {frame_stack!r} is invalid: an integer >= 1")
-        self.model, self.normalize = model, normalize
-        self.frame_stack, self.recurrent = int(frame_stack), bool(recurrent)
-        self.stack = None
-        self.state = None
-        self.episode_start = True
-
-    def reset(self, obs, info, env) -> None:
-        want = getattr(self.model.observation_space, "shape", None)
-        have = getattr(env.observation_space, "shape", None) if env is not None else None
-        if want is not None and have is not None:
-            have = (have[0] * self.frame_stack,) + tuple(have[1:])
-            if tuple(want) != have:
-                raise ValueError(f"the model's observation space has shape {tuple(want)} but the "
-                                 f"env's (x frame_stack {self.frame_stack}) has {have}: the model "
-                                 "was trained on another env")
-        self.stack = None
-        self.state = None
-        self.episode_start = True
-
-    def _observation(self, obs) -> np.ndarray:
-        o = np.asarray(obs, dtype=np.float32)
-        if self.normalize is not None:
-            o = np.asarray(self.normalize.normalize_obs(o), dtype=np.float32)
-        if self.frame_stack == 1:
-            return o
-        if self.stack is None:                   # VecFrameStack after a reset: zeros, newest last
-            self.stack = np.zeros((self.frame_stack,) + o.shape, dtype=np.float32)
-        self.stack = np.roll(self.stack, -1, axis=0)
-        self.stack[-1] = o
-        return np.concatenate(list(self.stack), axis=0)
-
-    def act(self, obs, info):
-        o = self._observation(obs)
-        if self.recurrent:
-            action, self.state = self.model.predict(
-                o, state=self.state, episode_start=np.array([self.episode_start]),
-                deterministic=True)
-            self.episode_start = False
-            return action
-        action, _ = self.model.predict(o, deterministic=True)
-        return action
-
-    def __repr__(self) -> str:
-        extra = f", frame_stack={self.frame_stack}" if self.frame_stack > 1 else ""
-        return f"LearnedPolicy({type(self.model).__name__}{extra})"
+class LearnedPolicy(SB3Policy):
+    """A trained SB3 / sb3-contrib model as a Controller: :class:`vibrogym.control.SB3Policy`
+    (normalisation, frame stacking, LSTM state; see the module docstring), named for the
+    models of ``agents/train.py``."""
 
 
 def load_record(model_dir) -> dict:

@@ -63,15 +63,20 @@ class CallablePolicy:
 
 
 class SB3Policy:
-    """A Stable-Baselines3 model as a :class:`Controller`: deterministic ``predict``.
+    """A Stable-Baselines3 / sb3-contrib model as a :class:`Controller`: deterministic
+    ``predict``.
 
     ``normalize``: the model's ``VecNormalize`` (an object with ``normalize_obs``) or the
     path of its pickle (``vecnormalize.pkl``); observations are normalised with its
-    statistics, which are not updated.  ``reset`` checks that the env's observation and
-    action shapes are the model's.
+    statistics, which are not updated.  ``frame_stack``: the number of observations the
+    model was trained on stacked (SB3's ``VecFrameStack``: zeros before the episode's first
+    observation, newest last, normalisation before stacking as rl-zoo3 wraps them; 1 =
+    none).  ``recurrent``: carry the LSTM state of a recurrent policy (sb3-contrib's
+    ``RecurrentPPO``) across steps, reset with the episode.  ``reset`` checks that the
+    env's observation (x ``frame_stack``) and action shapes are the model's.
     """
 
-    def __init__(self, model, normalize=None):
+    def __init__(self, model, normalize=None, frame_stack: int = 1, recurrent: bool = False):
         if not callable(getattr(model, "predict", None)):
             invalid("model", model, "an object with predict(obs, deterministic=True)")
         if isinstance(normalize, (str, Path)):
@@ -81,25 +86,60 @@ class SB3Policy:
             invalid("normalize", normalize, "None, a VecNormalize or the path of its pickle")
         if normalize is not None:
             normalize.training = False          # evaluation: statistics stay fixed
+            normalize.norm_reward = False
+        if isinstance(frame_stack, bool) or not isinstance(frame_stack, (int, np.integer)) \
+                or frame_stack < 1:
+            invalid("frame_stack", frame_stack, "an integer >= 1")
         self.model, self.normalize = model, normalize
+        self.frame_stack, self.recurrent = int(frame_stack), bool(recurrent)
+        self.stack = None
+        self.state = None
+        self.episode_start = True
 
     def reset(self, obs, info, env) -> None:
         for kind in ("observation", "action"):
             want = getattr(getattr(self.model, kind + "_space", None), "shape", None)
             have = getattr(getattr(env, kind + "_space", None), "shape", None)
-            if want is not None and have is not None and tuple(want) != tuple(have):
-                raise ValueError(f"the model's {kind} space has shape {tuple(want)} but the env's "
-                                 f"has {tuple(have)}: the model was trained on another env")
+            if want is None or have is None:
+                continue
+            have = tuple(have)
+            if kind == "observation" and self.frame_stack > 1:
+                have = (have[0] * self.frame_stack,) + have[1:]
+            if tuple(want) != have:
+                stacked = f" (x frame_stack {self.frame_stack})" if kind == "observation" \
+                    and self.frame_stack > 1 else ""
+                raise ValueError(f"the model's {kind} space has shape {tuple(want)} but the env's"
+                                 f"{stacked} has {have}: the model was trained on another env")
+        self.stack = None
+        self.state = None
+        self.episode_start = True
+
+    def _observation(self, obs) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float32)
+        if self.normalize is not None:
+            o = np.asarray(self.normalize.normalize_obs(o), dtype=np.float32)
+        if self.frame_stack == 1:
+            return o
+        if self.stack is None:                   # VecFrameStack after a reset: zeros, newest last
+            self.stack = np.zeros((self.frame_stack,) + o.shape, dtype=np.float32)
+        self.stack = np.roll(self.stack, -1, axis=0)
+        self.stack[-1] = o
+        return np.concatenate(list(self.stack), axis=0)
 
     def act(self, obs, info):
-        o = np.asarray(obs)
-        if self.normalize is not None:
-            o = self.normalize.normalize_obs(o)
+        o = self._observation(obs)
+        if self.recurrent:
+            action, self.state = self.model.predict(
+                o, state=self.state, episode_start=np.array([self.episode_start]),
+                deterministic=True)
+            self.episode_start = False
+            return action
         action, _state = self.model.predict(o, deterministic=True)
         return action
 
     def __repr__(self) -> str:
-        return f"SB3Policy({type(self.model).__name__})"
+        extra = f", frame_stack={self.frame_stack}" if self.frame_stack > 1 else ""
+        return f"{type(self).__name__}({type(self.model).__name__}{extra})"
 
 
 def as_controller(policy, normalize=None) -> Controller:
