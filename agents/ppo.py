@@ -46,6 +46,8 @@ HERE = Path(__file__).resolve().parent
 if str(HERE.parent) not in sys.path:          # `python agents/ppo.py` from the repo root
     sys.path.insert(0, str(HERE.parent))
 
+from agents.cli_flags import add_dataclass_flags  # noqa: E402
+
 
 @dataclass
 class PPOArgs:
@@ -83,21 +85,7 @@ class PPOArgs:
 def parse_args(argv=None) -> PPOArgs:
     parser = argparse.ArgumentParser(description="PPO baseline for the vibrogym envs")
     parser.add_argument("command", choices=("train", "evaluate"))
-    for f in dataclasses.fields(PPOArgs):
-        if f.name == "command" or not f.metadata.get("cli", True):
-            continue
-        flag = "--" + f.name.replace("_", "-")
-        # no defaults here: what was given is known, the dataclass fills in the rest
-        if f.type in ("bool", bool):
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction,
-                                default=argparse.SUPPRESS)
-        elif f.type in ("dict", dict):
-            parser.add_argument(flag, type=json.loads, default=argparse.SUPPRESS,
-                                help="JSON object")
-        else:
-            kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str)
-                                                          else f.type.__name__]
-            parser.add_argument(flag, type=kind, default=argparse.SUPPRESS)
+    add_dataclass_flags(parser, PPOArgs, skip=("command",))
     given = vars(parser.parse_args(argv))
     return PPOArgs(**given, given=frozenset(given) - {"command"})
 

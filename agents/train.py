@@ -70,6 +70,7 @@ HERE = Path(__file__).resolve().parent
 if str(HERE.parent) not in sys.path:          # `python agents/train.py` from the repo root
     sys.path.insert(0, str(HERE.parent))
 
+from agents.cli_flags import add_dataclass_flags  # noqa: E402
 from agents.learned import ALGOS, LearnedPolicy, algo_class  # noqa: E402
 
 __all__ = ["TrainArgs", "parse_args", "hyperparameter_names", "load_zoo_entry", "resolve",
@@ -141,20 +142,7 @@ def parse_args(argv=None) -> TrainArgs:
     parser = argparse.ArgumentParser(description="train a learner on a vibrogym task",
                                      epilog="hyperparameter flags: any constructor argument "
                                             "of the algorithm (JSON values)")
-    for f in dataclasses.fields(TrainArgs):
-        if not f.metadata.get("cli", True):
-            continue
-        flag = "--" + f.name.replace("_", "-")
-        if f.type in ("bool", bool):
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction,
-                                default=argparse.SUPPRESS)
-        elif f.type in ("dict", dict):
-            parser.add_argument(flag, type=json.loads, default=argparse.SUPPRESS,
-                                help="JSON object")
-        else:
-            kind = {"int": int, "float": float, "str": str}[f.type if isinstance(f.type, str)
-                                                          else f.type.__name__]
-            parser.add_argument(flag, type=kind, default=argparse.SUPPRESS)
+    add_dataclass_flags(parser, TrainArgs)
     own = {f.name for f in dataclasses.fields(TrainArgs)}
     hp_names = hyperparameter_names()
     group = parser.add_argument_group("hyperparameters (override the YAML)")
