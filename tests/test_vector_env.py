@@ -94,3 +94,16 @@ def test_sb3_adapter_trains_ppo_for_a_few_steps():
     obs = venv.reset()
     assert obs.shape == (2, venv.observation_space.shape[0])
     venv.close()
+
+
+def test_direct_construction_truncates_at_the_tasks_registered_length():
+    """``VibroConveyorVectorEnv(task=...)`` built without gymnasium.make_vec gets the same
+    episode length as the task's registered id (not a fixed 100 steps)."""
+    import gymnasium as gym
+    from vibrogym.env.registration import ENV_IDS, TASK_EPISODE_STEPS
+    from vibrogym.env.vector_env import VibroConveyorVectorEnv
+    for env_id, kw in ENV_IDS.items():
+        assert TASK_EPISODE_STEPS[kw["task"]] == gym.spec(env_id).max_episode_steps
+    assert VibroConveyorVectorEnv(1, task="feed_rate").max_episode_steps == 600
+    assert VibroConveyorVectorEnv(1).max_episode_steps == 100
+    assert VibroConveyorVectorEnv(1, task="surge", max_episode_steps=None).max_episode_steps is None

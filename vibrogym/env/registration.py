@@ -35,6 +35,9 @@ EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200,   # ... 
                  # when the last fill closes, so the limit never cuts a fill short
                  "VibroDosing-v0": 400,
                  "VibroSurge-v0": 300}                                     # 300 x 0.1 s, ~10 dumps
+# the same per task name (the env's ``task`` kwarg), for an env built without an id
+TASK_EPISODE_STEPS = {kw["task"]: EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS)
+                      for env_id, kw in ENV_IDS.items()}
 # per-id ``reward_threshold`` (the spec's "solved" return): the classical reference's mean
 # return at medium difficulty on test_interp (vibrogym.benchmark.REFERENCES; docs/tasks.md),
 # None until measured (benchmarks/tasks_report.py measures it: docs/tasks_gates.json,

@@ -13,7 +13,9 @@ Autoreset: ``NEXT_STEP`` (default; a finished sub-env is reset on the next
 ``SyncVectorEnv``, that sub-env's entries of ``infos`` are its new episode's reset
 info, and its last observation and step info are in ``infos["final_obs"]`` /
 ``infos["final_info"]``).  Truncation
-after ``max_episode_steps`` is handled here.
+after ``max_episode_steps`` is handled here: by default the task's registered episode
+length (``registration.TASK_EPISODE_STEPS``, e.g. 600 for ``task="feed_rate"``), the
+value ``gymnasium.make_vec`` passes for its id; None never truncates.
 
 Rendering: ``render_mode="rgb_array"`` -- ``render()`` returns the tuple of the sub-envs'
 frames; ``"human"`` -- the sub-envs' frames tiled in one live matplotlib window
@@ -30,7 +32,7 @@ from .. import validation as V
 from ..batch import BatchSimulation
 from .conveyor_env import VibroConveyorEnv
 from .render import HumanViewer, tile_frames
-from .registration import MAX_EPISODE_STEPS
+from .registration import MAX_EPISODE_STEPS, TASK_EPISODE_STEPS
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
 
@@ -47,9 +49,13 @@ def _autoreset_mode(value) -> AutoresetMode:
 class VibroConveyorVectorEnv(VectorEnv):
     """``num_envs`` copies of ``VibroConveyorEnv(**kwargs)`` stepped by one batched call."""
 
-    def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = MAX_EPISODE_STEPS,
+    def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None | str = "task",
                  autoreset_mode="next_step", render_mode=None, **kwargs):
         V.integer("num_envs", num_envs, "an integer >= 1", lambda v: v >= 1)
+        if isinstance(max_episode_steps, str) and max_episode_steps == "task":
+            # built directly (gymnasium.make_vec passes the id's own): the task's registered length
+            max_episode_steps = TASK_EPISODE_STEPS.get(kwargs.get("task", "setpoint"),
+                                                       MAX_EPISODE_STEPS)
         V.integer("max_episode_steps", max_episode_steps, "None or an integer >= 1",
                   lambda v: v >= 1, none_ok=True)
         if "n_particles" in (kwargs.get("randomize") or {}):
