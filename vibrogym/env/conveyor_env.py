@@ -376,6 +376,7 @@ class VibroConveyorEnv(gym.Env):
         self.last_action = core.INITIAL_ACTION.copy()
         self.task = None
         self.scale = None            # the episode's DischargeScale (None without one)
+        self.interval_velocity = 0.0  # V_m of the last interval (m/s; set by finish_step)
         self.ledger = None           # the episode's MassLedger
         self.observer = None         # the episode's SensorObserver (obs_mode="sensors")
         self.limiter = None          # the episode's StrokeLimiter (resonant drive)
@@ -494,6 +495,7 @@ class VibroConveyorEnv(gym.Env):
         span = after.time - before.time
         self._mass_out += thr * span
         self._elapsed += span
+        self.interval_velocity = v_m             # V_m of this interval (m/s), for the task hooks
         if hasattr(self.task, "reward"):         # the task's own reward (feed_rate)
             rew, terms = self.task.reward(self, thr, setpoint, cmd, span)
         else:

@@ -67,7 +67,6 @@ import numpy as np
 from .. import validation as V
 from .plugins import options_from_spec
 from ..dem import layout as L
-from ..measurement import conveying_velocity, snapshot
 from ..plant.sensors import Sensor, SensorConfig, SensorSuite, power_scale
 
 __all__ = ["ResonantDriveConfig", "ResonantDriveTask", "DIFFICULTY", "PLANTS", "VELOCITY_RANGE"]
@@ -293,13 +292,12 @@ class ResonantDriveTask:
             r = 1.0 + self.drift_total * min(1.0, (self.k + 0.5) / self.n_horizon)
             prm[L.K_TRAY_K] = self.nominal[L.K_TRAY_K] * r * r
         self.natural_frequency = math.sqrt(prm[L.K_TRAY_K] / self.tray_mass) / (2.0 * math.pi)
-        self._before = snapshot(env.sim)     # V over the interval (the shell's V_m, eq. 15)
 
     def reward(self, env, throughput, setpoint, cmd, span) -> tuple[float, dict]:
         """See the module docstring (V is the interval's true conveying velocity)."""
         o = self.opts
         sim = env.sim
-        v = conveying_velocity(self._before, snapshot(sim), relative_to_vessel=True, empty=0.0)
+        v = env.interval_velocity        # the shell's V_m of the interval (eq. 15, vessel frame)
         self.velocity = v
         self.camera_reading, self.camera_valid = self.camera.read(v)
         p_mech = sim.drive_power
