@@ -38,6 +38,8 @@ from dataclasses import asdict, dataclass
 from typing import Callable, Iterable
 
 import gymnasium as gym
+from importlib import import_module
+
 import numpy as np
 
 from .benchmark_stats import bootstrap_ci, iqm
@@ -373,16 +375,23 @@ def evaluate(env_id: str, policy, difficulty: str | None = None, plant_split: st
         episode_at_bounds=tuple(d["at_bounds"] for d in drive))
 
 
-# task modules' metrics and evaluation options (imported last: they use the helpers above)
-from .env import surge as _surge_task  # noqa: E402
+# the plugin tasks' entries (issue 15), from their modules' ENV_ID, METRIC_RECORD,
+# episode_metrics and REFERENCE ((J_ref, J_random) at medium on test_interp, or None); every
+# task evaluates on the held-out piles 100 + k % 4 (training draws 0 .. pile_cache_size - 1).
+# Imported last: the task modules use the helpers above.
+def held_out_piles(k: int) -> dict:
+    """Reset options of evaluation episode k: a pile never drawn in training."""
+    return {"pile_index": 100 + k % 4}
 
-register_metrics("VibroSurge-v0", record=_surge_task.METRIC_RECORD)(_surge_task.episode_metrics)
-RESET_OPTIONS["VibroSurge-v0"] = lambda k: {"pile_index": 100 + k % 4}
-# SurgeLevelP and random_policy(seed=0), medium / test_interp, 4 episodes (seeds 10000-10003,
-# benchmarks/surge_gates.py; docs/tasks.md): (J_ref, J_random)
-REFERENCES[("VibroSurge-v0", "medium", "test_interp")] = (-75.48, -216.86)
-# task modules' metrics, evaluation piles and reference returns (issue 15)
-from .env import resonant_drive_task as _resonant_drive_task  # noqa: E402,F401  (its metrics)
-from .env import dosing as _dosing  # noqa: E402,F401  (registers the metrics of VibroDosing-v0)
-from .env import feed_rate as _feed_rate  # noqa: E402
-_feed_rate.register_benchmark()
+
+def _register_plugin_tasks() -> None:
+    from .env.plugins import TASK_PLUGINS
+    for path in TASK_PLUGINS.values():
+        mod = import_module(path.split(":")[0])
+        register_metrics(mod.ENV_ID, record=mod.METRIC_RECORD)(mod.episode_metrics)
+        RESET_OPTIONS[mod.ENV_ID] = held_out_piles
+        if mod.REFERENCE is not None:
+            REFERENCES[(mod.ENV_ID, "medium", "test_interp")] = tuple(mod.REFERENCE)
+
+
+_register_plugin_tasks()

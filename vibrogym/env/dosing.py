@@ -47,14 +47,13 @@ import numpy as np
 
 from .. import validation as V
 from .plugins import level_scale, options_from_spec
-from ..benchmark import REFERENCES, RESET_OPTIONS, register_metrics
 from ..contact_params import damping_ratio
 from ..dem import layout as L
 from ..plant import ScaleConfig
 from ..plant.sensors import Sensor, laser_height
 
 __all__ = ["DosingConfig", "DosingTask", "FillGate", "DIFFICULTY", "TARGET_RANGE",
-           "max_permissible_deviation", "fill_metrics"]
+           "max_permissible_deviation", "episode_metrics"]
 
 ENV_ID = "VibroDosing-v0"
 TARGET_RANGE = (0.10, 0.20)      # kg: 16-33 particles of 6.06 g (p = 0.81), MPD 9-18 g
@@ -401,17 +400,16 @@ class DosingTask:
 DosingConfig.TASK_CLASS = DosingTask
 
 
-# evaluation uses held-out piles (never drawn in training: those are 0 .. pile_cache_size - 1)
-RESET_OPTIONS[ENV_ID] = lambda k: {"pile_index": 100 + k % 4}
+# the task's benchmark entries, registered by vibrogym.benchmark (see its end)
+METRIC_RECORD = ("fill_closed", "fill_target", "fill_delivered", "fill_time", "fill_within",
+                 "fill_mpd", "fill_timeout", "particle_mass")
 # (J_ref, J_random) at medium on test_interp: agents/dosing_reference.DosingReference() over 6
 # episodes (sd 7.08), random_policy(seed=0) over 4 (sd 24.1), evaluation seeds 10000..;
 # python benchmarks/dosing_gates.py (docs/tasks.md, VibroDosing-v0)
-REFERENCES[(ENV_ID, "medium", "test_interp")] = (-14.983, -246.585)
+REFERENCE = (-14.983, -246.585)
 
 
-@register_metrics(ENV_ID, record=("fill_closed", "fill_target", "fill_delivered", "fill_time",
-                                  "fill_within", "fill_mpd", "fill_timeout", "particle_mass"))
-def fill_metrics(episode) -> dict:
+def episode_metrics(episode) -> dict:
     """Per episode over its closed fills: ``mean_fill_time`` (s), ``within_tolerance``
     (fraction of fills with |M - M*| <= MPD), ``mean_bias`` (kg, mean M - M*),
     ``bias_over_mpd`` (mean bias / mean MPD), ``timeouts`` (fraction), ``fills``."""

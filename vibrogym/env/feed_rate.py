@@ -33,8 +33,8 @@ lower gate lands on the particles under it and the step goes unstable (overlap >
 of b, seen on the soft test feeder), so a lower gate is per episode only
 (``scene_overrides={"gate_height": ...}``).
 
-**Physical metrics** (:func:`flow_metrics`, registered with :mod:`vibrogym.benchmark` by
-:func:`register_benchmark`, which that module calls at its end): tracking error,
+**Physical metrics** (:func:`flow_metrics`; :func:`episode_metrics` is registered with
+:mod:`vibrogym.benchmark` when that module is imported): tracking error,
 repeatability (2 sigma of 1 s catches at a held setpoint), linearity, settling and
 start-up time; the evaluation's held-out piles (``pile_index`` 100 + k % 4) and the
 reference returns are registered there too.  SI units (kg, s, m).
@@ -56,7 +56,7 @@ from ..plant import ScaleConfig
 from .task import effort
 
 __all__ = ["FeedRateConfig", "FeedRateTask", "DIFFICULTY", "FLOW_RANGE", "flow_metrics",
-           "register_benchmark"]
+           "episode_metrics"]
 
 # setpoints the task's feeder (envs/feed_rate.toml, 100 Hz) reaches: 33 g/s at a = 0.05 mm,
 # 126 g/s at 0.12 mm, 153 g/s at 0.15 mm, 184 g/s at 0.2 mm (docs/tasks.md)
@@ -359,15 +359,14 @@ def flow_metrics(mass_flow, setpoint, time, flow_high=FLOW_RANGE[1]) -> dict:
             "startup_time": float(startup)}
 
 
-def register_benchmark() -> None:
-    """Metrics, evaluation piles and reference returns of VibroFeedRate-v0 in
-    :mod:`vibrogym.benchmark` (which imports this module at its end)."""
-    from .. import benchmark as B
+# the task's benchmark entries, registered by vibrogym.benchmark (see its end)
+ENV_ID = "VibroFeedRate-v0"
+METRIC_RECORD = METRIC_KEYS
+REFERENCE = None          # (J_ref, J_random) at medium / test_interp: not measured yet
 
-    @B.register_metrics("VibroFeedRate-v0", record=METRIC_KEYS)
-    def feed_rate_metrics(episode) -> dict:
-        """:func:`flow_metrics` of the episode, and the drive use."""
-        return {**flow_metrics(episode.info["mass_flow"], episode.info["setpoint"],
-                               episode.info["time"]), **B.drive_metrics(episode)}
 
-    B.RESET_OPTIONS["VibroFeedRate-v0"] = lambda k: {"pile_index": 100 + k % 4}
+def episode_metrics(episode) -> dict:
+    """:func:`flow_metrics` of the episode, and the drive use."""
+    from ..benchmark import drive_metrics       # benchmark imports this module at its end
+    return {**flow_metrics(episode.info["mass_flow"], episode.info["setpoint"],
+                           episode.info["time"]), **drive_metrics(episode)}

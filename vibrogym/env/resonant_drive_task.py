@@ -345,21 +345,17 @@ class ResonantDriveTask:
 ResonantDriveConfig.TASK_CLASS = ResonantDriveTask
 
 
-# the task's benchmark entries (vibrogym.benchmark imports this module at its end):
-# held-out piles, the measured references, the metrics
-from ..benchmark import REFERENCES, RESET_OPTIONS, register_metrics  # noqa: E402
-
-RESET_OPTIONS["VibroResonantDrive-v0"] = lambda k: {"pile_index": 100 + k % 4}
+# the task's benchmark entries, registered by vibrogym.benchmark (see its end)
+ENV_ID = "VibroResonantDrive-v0"
+METRIC_RECORD = ("conveying_velocity", "setpoint", "electrical_power", "struck",
+                 "conveyed_mass_rate", "time")
 # (J_ref, J_random) at medium on test_interp: 8 episodes of evaluate(..., episodes=8) (seeds
 # 10000-10007); J_ref agents/resonant_reference.reference(), J_random random_policy(seed=0);
 # episode sd 25.68 and 94.92 (docs/tasks.md, "VibroResonantDrive-v0")
-REFERENCES[("VibroResonantDrive-v0", "medium", "test_interp")] = (-135.16, -417.43)
+REFERENCE = (-135.16, -417.43)
 
 
-@register_metrics("VibroResonantDrive-v0",
-                  record=("conveying_velocity", "setpoint", "electrical_power", "struck",
-                          "conveyed_mass_rate", "time"))
-def resonant_metrics(episode) -> dict:
+def episode_metrics(episode) -> dict:
     """``tracking_error`` mean |V - V*| (m/s); ``energy_per_mass`` drive energy per
     conveyed mass (J/kg; the bed mass through a cross-section, m_bed V / L per second;
     NaN when it conveyed none); ``striking`` 1 when the episode ended by striking."""

@@ -366,7 +366,12 @@ SurgeConfig.TASK_CLASS = SurgeTask
 SurgeTask.ends_when_empty = False     # an empty plant waits for the next dump
 
 # ------------------------------------------------------------------ metrics
+# the task's benchmark entries, registered by vibrogym.benchmark (see its end)
+ENV_ID = "VibroSurge-v0"
 METRIC_RECORD = ("mass_flow", "spill_mass", "starved", "time")
+# SurgeLevelP and random_policy(seed=0), medium / test_interp, 4 episodes (seeds 10000-10003,
+# benchmarks/surge_gates.py; docs/tasks.md): (J_ref, J_random)
+REFERENCE = (-75.48, -216.86)
 
 
 def episode_metrics(episode) -> dict:
