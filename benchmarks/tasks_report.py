@@ -242,6 +242,14 @@ def summarise(task: Task, store: Store) -> dict:
     scores = {name: _score(v, j["reference"], j["random"]) for name, v in j.items()}
     spread = None if ref is None or rand is None or j["reference"] == j["random"] else \
         ref["std_return"] / abs(j["reference"] - j["random"])
+    # standard errors of the scores from the episodes' spread (J_ref, J_random held fixed),
+    # to tell a gate on the line from one passed or failed; and the other reading of gate 4:
+    # the standard error of the n-episode mean J_ref over J_ref - J_random
+    score_se = {name: (None if c is None or j["reference"] is None or j["random"] is None
+                       or j["reference"] == j["random"] else
+                       100.0 * c["std_return"] / np.sqrt(max(1, len(c["returns"])))
+                       / abs(j["reference"] - j["random"]))
+                for name, c in (("best_constant", const), ("oracle", orc), ("reference", ref))}
     spec_fn = TC.spec(task.env_id)
     if ref_easy is None or spec_fn is None:
         spec_met, spec_text = None, ("no spec defined in agents/task_controllers.py"
@@ -268,6 +276,7 @@ def summarise(task: Task, store: Store) -> dict:
         "plant_split": SPLIT, "episodes": a.episodes, "search_episodes": a.search_episodes,
         "env_kwargs": task.kwargs_key, "J": j, "scores": scores,
         "reference_std": None if ref is None else ref["std_return"],
+        "score_se": score_se,
         "best_constant": {"index": best, "action": None if best is None else task.constants[best],
                           "search_means": search, "constants": task.constants},
         "reference_easy": None if ref_easy is None else
@@ -311,9 +320,14 @@ def markdown(summaries: list, args, eval_wall: float) -> str:
     for s in summaries:
         g = s["gates"]
         spread = g["reference_spread_lt_10pct"]["value"]
+        se = s.get("score_se") or {}
         notes.append(f"* `{s['env_id']}`: spec at easy ({s['easy_difficulty'] or 'no levels'}): "
                      f"{g['reference_spec_at_easy']['text']}; reference sd / (J_ref - J_random) "
-                     f"= {_f(spread, '{:.3f}')}; best constant "
+                     f"= {_f(spread, '{:.3f}')} per episode, "
+                     f"{_f(None if se.get('reference') is None else se['reference'] / 100, '{:.3f}')}"
+                     f" for the {s['episodes']}-episode mean; standard errors of S: best constant "
+                     f"{_f(se.get('best_constant'), '{:.1f}')}, oracle "
+                     f"{_f(se.get('oracle'), '{:.1f}')}; best constant "
                      f"{s['best_constant']['action']}; "
                      + ("; ".join(f"{k}: {v}" for k, v in s["missing"].items()) or "all roles "
                         "registered")
