@@ -1,0 +1,153 @@
+"""The env's default fidelity on a hopper-fed task scene: choke flow at ``fast`` vs ``paper``.
+
+    python benchmarks/scene_fidelity.py                          # feed_rate scene, 3 drives x 3 seeds
+    python benchmarks/scene_fidelity.py --scene doser --seeds 2
+    python benchmarks/scene_fidelity.py --amplitudes 5e-5 1e-4 2e-4 --markdown docs/speed_accuracy.md
+
+Issue 13 asks for the default preset's worst cell on every scene an env ships with.  The
+operating-box study (``benchmarks/box_frontier.py``) covers the periodic bed; the
+hopper-fed task scenes (``feed_rate``, ``doser``, ``surge``: the same paper particles,
+p = 0.81, behind a gate) convey a *choke flow*, so the observable here is the steady
+discharged mass flow Q (kg/s) of :func:`vibrogym.plant.hopper.measure_choke_flow` (the
+trough starts empty and fills from the hopper, which is refilled every window).  For each
+drive (amplitude x frequency x angle) and seed the scene runs at the ``fast`` preset (the
+envs' default) and at ``paper`` (the reference: paper stiffness, 20 steps per contact);
+the error is Q_fast / Q_paper - 1 with the combined standard error of the two means over
+seeds (each seed's Q is the mean over its windows), and a cell is flagged like the box
+study's: |error| - 2 se > 5 %.
+
+Resumable: every (scene, fidelity, drive, seed) run is one JSON line in ``--data``
+(``benchmarks/data/scene_fidelity.jsonl``); a rerun skips what is there.  The summary
+table goes to the ``scene-fidelity`` block of ``--markdown`` when given.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+if str(HERE.parent) not in sys.path:
+    sys.path.insert(0, str(HERE.parent))
+
+import vibrogym as vg  # noqa: E402
+from vibrogym.fidelity import load_fidelity  # noqa: E402
+from vibrogym.plant.hopper import measure_choke_flow  # noqa: E402
+from vibrogym.studies.docs_blocks import replace_block  # noqa: E402
+
+DATA = HERE / "data" / "scene_fidelity.jsonl"
+BLOCK = "scene-fidelity"
+
+
+def run_one(scene_name: str, fidelity: str, drive, seed: int, transient: float,
+            duration: float, windows: int) -> dict:
+    scene = load_fidelity(fidelity).apply(vg.load_scene(scene_name))
+    t0 = time.perf_counter()
+    sim = vg.Simulation(scene, seed=seed)
+    sim.set_drive(*drive)
+    res = measure_choke_flow(sim, transient=transient, duration=duration, n_windows=windows,
+                             sub_windows=2)
+    return {"scene": scene_name, "fidelity": fidelity, "drive": list(drive), "seed": seed,
+            "transient": transient, "duration": duration, "windows": windows,
+            "flow_kg_s": res["flow_kg_s"], "flow_stderr": res["flow_stderr"],
+            "conveying_velocity": res["conveying_velocity"], "dt": sim.dt,
+            "wall_s": time.perf_counter() - t0}
+
+
+def key(row) -> tuple:
+    return (row["scene"], row["fidelity"], tuple(row["drive"]), row["seed"], row["transient"],
+            row["duration"], row["windows"])
+
+
+def summarise(rows: list, scene: str, drives, seeds) -> list[dict]:
+    out = []
+    for drive in drives:
+        q = {}
+        wall = {}
+        for fid in ("fast", "paper"):
+            rs = [r for r in rows if r["scene"] == scene and r["fidelity"] == fid
+                  and tuple(r["drive"]) == tuple(drive) and r["seed"] in seeds]
+            q[fid] = np.array([r["flow_kg_s"] for r in rs])
+            wall[fid] = float(np.mean([r["wall_s"] for r in rs])) if rs else float("nan")
+        if q["fast"].size < 2 or q["paper"].size < 2:
+            continue
+        mf, mp = q["fast"].mean(), q["paper"].mean()
+        sf = q["fast"].std(ddof=1) / np.sqrt(q["fast"].size)
+        sp = q["paper"].std(ddof=1) / np.sqrt(q["paper"].size)
+        err = mf / mp - 1.0
+        se = abs(mf / mp) * np.sqrt((sf / mf) ** 2 + (sp / mp) ** 2)
+        out.append({"drive": list(drive), "seeds": int(min(q["fast"].size, q["paper"].size)),
+                    "flow_paper_g_s": 1e3 * mp, "flow_fast_g_s": 1e3 * mf,
+                    "error": float(err), "stderr": float(se),
+                    "flagged": bool(abs(err) - 2 * se > 0.05),
+                    "speedup": wall["paper"] / wall["fast"]})
+    return out
+
+
+def markdown(scene: str, cells: list, cmd: str) -> str:
+    rows = ["| scene | a (mm) | f (Hz) | beta (deg) | seeds | Q paper (g/s) | Q fast (g/s) | "
+            "error | flagged | speed-up |", "|" + "---|" * 10]
+    for c in cells:
+        a, f, b = c["drive"]
+        rows.append(f"| `{scene}` | {1e3 * a:.3g} | {f:g} | {b:g} | {c['seeds']} | "
+                    f"{c['flow_paper_g_s']:.1f} | {c['flow_fast_g_s']:.1f} | "
+                    f"{100 * c['error']:+.1f} +- {100 * c['stderr']:.1f} % | "
+                    f"{'**yes**' if c['flagged'] else 'no'} | {c['speedup']:.1f}x |")
+    worst = max(cells, key=lambda c: abs(c["error"])) if cells else None
+    tail = "" if worst is None else (
+        f"\n\nWorst cell of `fast` on `{scene}`: {100 * worst['error']:+.1f} +- "
+        f"{100 * worst['stderr']:.1f} % at a = {1e3 * worst['drive'][0]:.3g} mm; "
+        f"{sum(c['flagged'] for c in cells)} of {len(cells)} cells flagged.")
+    return "\n".join(rows) + tail + f"\n\n`{cmd}` ({time.strftime('%Y-%m-%d')})."
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="feed_rate")
+    ap.add_argument("--amplitudes", type=float, nargs="+", default=[5e-5, 1e-4, 2e-4])
+    ap.add_argument("--frequency", type=float, default=100.0)
+    ap.add_argument("--angle", type=float, default=30.0)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--transient", type=float, default=2.0)
+    ap.add_argument("--duration", type=float, default=4.0)
+    ap.add_argument("--windows", type=int, default=4)
+    ap.add_argument("--data", default=str(DATA))
+    ap.add_argument("--markdown", default=None)
+    args = ap.parse_args(argv)
+    data = Path(args.data)
+    data.parent.mkdir(parents=True, exist_ok=True)
+    rows = [json.loads(line) for line in data.read_text().splitlines() if line.strip()] \
+        if data.exists() else []
+    done = {key(r) for r in rows}
+    drives = [(a, args.frequency, args.angle) for a in args.amplitudes]
+    seeds = list(range(args.seeds))
+    for drive in drives:
+        for seed in seeds:
+            for fid in ("fast", "paper"):
+                probe = {"scene": args.scene, "fidelity": fid, "drive": list(drive), "seed": seed,
+                         "transient": args.transient, "duration": args.duration,
+                         "windows": args.windows}
+                if key(probe) in done:
+                    continue
+                row = run_one(args.scene, fid, drive, seed, args.transient, args.duration,
+                              args.windows)
+                rows.append(row)
+                with open(data, "a") as fh:
+                    fh.write(json.dumps(row) + "\n")
+                print(f"{args.scene} {fid} a={drive[0]:.2g} seed {seed}: "
+                      f"Q = {1e3 * row['flow_kg_s']:.1f} g/s ({row['wall_s']:.0f} s)", flush=True)
+    cells = summarise(rows, args.scene, drives, seeds)
+    text = markdown(args.scene, cells, "python benchmarks/scene_fidelity.py "
+                    + " ".join(argv if argv is not None else sys.argv[1:]))
+    print(text)
+    if args.markdown:
+        replace_block(args.markdown, BLOCK, text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

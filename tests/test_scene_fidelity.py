@@ -1,0 +1,36 @@
+"""benchmarks/scene_fidelity.py: the error, its standard error and the flagging rule."""
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import scene_fidelity as SF  # noqa: E402
+
+
+def _rows(fast, paper, drive=(1e-4, 100.0, 30.0)):
+    rows = []
+    for fid, qs in (("fast", fast), ("paper", paper)):
+        for seed, q in enumerate(qs):
+            rows.append({"scene": "s", "fidelity": fid, "drive": list(drive), "seed": seed,
+                         "flow_kg_s": q, "wall_s": 1.0 if fid == "fast" else 8.0})
+    return rows
+
+
+def test_error_stderr_and_flag_against_hand_computed_values():
+    fast, paper = [0.088, 0.090, 0.089], [0.100, 0.102, 0.098]
+    (cell,) = SF.summarise(_rows(fast, paper), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
+    mf, mp = np.mean(fast), np.mean(paper)
+    sf, sp = np.std(fast, ddof=1) / np.sqrt(3), np.std(paper, ddof=1) / np.sqrt(3)
+    assert cell["error"] == pytest.approx(mf / mp - 1)                 # -11 %
+    assert cell["stderr"] == pytest.approx(mf / mp * np.hypot(sf / mf, sp / mp))
+    assert cell["flagged"] is True                      # 11 % - 2 x 1.3 % > 5 %
+    assert cell["speedup"] == pytest.approx(8.0)
+    (ok,) = SF.summarise(_rows([0.097, 0.099, 0.101], paper), "s", [(1e-4, 100.0, 30.0)],
+                         [0, 1, 2])
+    assert ok["flagged"] is False
+
+
+def test_a_cell_needs_two_seeds_of_each_fidelity():
+    assert SF.summarise(_rows([0.1], [0.1, 0.1]), "s", [(1e-4, 100.0, 30.0)], [0, 1]) == []
