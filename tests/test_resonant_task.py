@@ -211,3 +211,40 @@ def test_reference_and_oracle_keep_below_the_stops_and_beat_a_dead_drive():
         assert ep.episode_return > dead.episode_return
     with pytest.raises(ValueError, match="resonant_drive"):
         ResonantCascade().reset(None, {}, gym.make("vibrogym:VibroConveyor-v0"))
+
+
+def test_load_change_steps_the_tray_mass_and_books_its_energy():
+    """Medium: a load of 0.5 x the bed's mass rides on the tray or not and is toggled once
+    within the episode; the tray mass steps by it at that interval, the change of the tray's
+    kinetic energy is booked in the energy ledger, and disturbances=False removes it."""
+    env = make(difficulty="medium", max_episode_steps=None)
+    env.reset(seed=0)
+    u = env.unwrapped
+    task, world = u.task, u.sim.world
+    assert task.load_mass == pytest.approx(0.5 * u.sim.scene.n_particles
+                                           * u.sim.scene.particle_mass)
+    (k_toggle,) = task.load_toggles
+    m_empty = u.sim.scene.tray_mass
+    on0 = task.load_on
+    assert world.prm[L.K_TRAY_M] == pytest.approx(m_empty + (task.load_mass if on0 else 0.0))
+    action = drive_action(0.3, 100.0, (80.0, 120.0))
+    for _ in range(k_toggle):
+        env.step(action)
+    m_before = world.prm[L.K_TRAY_M]
+    env.step(action)                                   # interval k_toggle: the load changes
+    dm = world.prm[L.K_TRAY_M] - m_before
+    assert task.load_on is (not on0)
+    assert dm == pytest.approx(-task.load_mass if on0 else task.load_mass)
+    # set_load books the tray's kinetic-energy change as energy brought in: -1/2 dm v^2
+    e_removed, v, m0 = world.diag[L.D_E_REMOVED], world.drive[L.DR_V], world.prm[L.K_TRAY_M]
+    task.set_load(u, not task.load_on)
+    dm = world.prm[L.K_TRAY_M] - m0
+    assert abs(dm) == pytest.approx(task.load_mass) and v != 0.0
+    assert world.diag[L.D_E_REMOVED] - e_removed == pytest.approx(-0.5 * dm * v * v, rel=1e-12)
+    env.step(action)                                   # the energy guard stays balanced
+    env.reset(seed=0, options={"disturbances": False})       # a fresh episode: no load
+    assert u.task.load_toggles == [] and u.sim.world.prm[L.K_TRAY_M] == pytest.approx(m_empty)
+    cfg = ResonantDriveConfig(difficulty="easy")
+    assert cfg.load_events == 0 and cfg.load_step == 0.0
+    with pytest.raises(ValueError, match="load_step"):
+        ResonantDriveConfig(load_step=-1.0)

@@ -29,11 +29,18 @@ the tray's peak stroke over the last whole drive period (``Simulation.tray_peak`
   sign: ``prm[K_TRAY_K]`` = k (1 + d t / horizon)^2 written in place each interval (the
   damper c stays);
 * mains sag: the force gain F0 times a factor g, drawn U(1 - ``sag``, 1 + ``sag``) at
-  reset and again at ``sag_events`` random times (``prm[K_TRAY_F0]`` in place).
+  reset and again at ``sag_events`` random times (``prm[K_TRAY_F0]`` in place);
+* load change within the episode: a load of ``load_step`` x the bed's mass riding on the
+  tray (material built up on it, or a batch that moves with it) is on or off at reset
+  (probability 1/2 each) and toggled at ``load_events`` random times: the tray mass
+  ``prm[K_TRAY_M]`` steps by it in place (its kinetic energy change booked in the energy
+  ledger), so the resonance steps (medium: 0.5 x 0.30 kg on the 1.5 kg tray moves f_n
+  by about -5 %, one Q = 20 bandwidth) and the drive feels it at once.
 
 Tray quality factor Q and natural frequency f_n per plant split (:data:`PLANTS`, lists).
-Not done: a load change *within* an episode (particles cannot enter or leave a periodic
-bed in the kernel without breaking the mass balance).
+The bed itself keeps its particles within an episode (a periodic bed cannot gain or lose
+particles without breaking the mass balance): its load changes between episodes
+(``density``) and the tray's within (the riding load above).
 
 **Reward** per interval: -|V - V*| / ``tracking_scale`` - ``power_weight`` P_el / P_ref,
 with V the interval's true conveying velocity (``info["conveying_velocity"]``), V* the
@@ -84,11 +91,14 @@ VELOCITY_RANGE = (0.01, 0.10)        # m/s
 # 0.1 s / 5 mm/s the oracle scored 112 < 120 (docs/tasks.md)
 DIFFICULTY = {
     "easy":   dict(velocity_delay=0.05, velocity_noise=2e-3, phase_noise=0.01,
-                   power_noise=0.01, dropout=0.0, drift=0.0, sag=0.0, sag_events=0),
+                   power_noise=0.01, dropout=0.0, drift=0.0, sag=0.0, sag_events=0,
+                   load_step=0.0, load_events=0),
     "medium": dict(velocity_delay=0.2, velocity_noise=8e-3, phase_noise=0.03,
-                   power_noise=0.02, dropout=0.0, drift=0.15, sag=0.1, sag_events=1),
+                   power_noise=0.02, dropout=0.0, drift=0.15, sag=0.1, sag_events=1,
+                   load_step=0.5, load_events=1),
     "hard":   dict(velocity_delay=0.25, velocity_noise=12e-3, phase_noise=0.05,
-                   power_noise=0.05, dropout=0.02, drift=0.20, sag=0.1, sag_events=2),
+                   power_noise=0.05, dropout=0.02, drift=0.20, sag=0.1, sag_events=2,
+                   load_step=1.0, load_events=2),
 }
 
 # plant split -> the task's scene fields (lists: every combination's piles are cached);
@@ -126,6 +136,8 @@ class ResonantDriveConfig:
     drift: float | None = None           # largest relative change of f_n over the horizon
     sag: float | None = None             # largest relative change of the force gain
     sag_events: int | None = None        # mid-episode mains sag changes
+    load_step: float | None = None       # load riding on the tray, x the bed's mass (kg/kg)
+    load_events: int | None = None       # mid-episode load changes (on <-> off)
 
     # plugin attributes (vibrogym.env.plugins)
     DEFAULT_SCENE = "resonant"
@@ -155,9 +167,13 @@ class ResonantDriveConfig:
             s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
                                    "a finite number >= 0", lambda v: v >= 0))
         table = DIFFICULTY[self.difficulty]
-        value = table["sag_events"] if self.sag_events is None else self.sag_events
-        s(self, "sag_events", V.integer("task_options['sag_events']", value, "an integer >= 0",
-                                        lambda v: v >= 0))
+        for name in ("sag_events", "load_events"):
+            value = table[name] if getattr(self, name) is None else getattr(self, name)
+            s(self, name, V.integer(f"task_options[{name!r}]", value, "an integer >= 0",
+                                    lambda v: v >= 0))
+        value = table["load_step"] if self.load_step is None else self.load_step
+        s(self, "load_step", V.number("task_options['load_step']", value,
+                                      "a finite number >= 0 (x the bed mass)", lambda v: v >= 0))
         for name in ("velocity_delay", "velocity_noise", "phase_noise", "power_noise"):
             value = table[name] if getattr(self, name) is None else getattr(self, name)
             s(self, name, V.number(f"task_options[{name!r}]", value, "a finite number >= 0",
@@ -257,8 +273,14 @@ class ResonantDriveTask:
         for _ in range(opts.sag_events):
             k = int(round(rng.uniform(*span) / dt))
             self.sags[k] = 1.0 + opts.sag * float(rng.uniform(-1.0, 1.0))
+        # the load on the tray: on (load_step x the bed mass) or off at reset, toggled at
+        # each of the load events (drawn after the others, so they change no other draw)
+        self.load_on = bool(rng.random() < 0.5) and opts.load_events > 0
+        self.load_toggles = sorted({int(round(rng.uniform(*span) / dt))
+                                    for _ in range(opts.load_events)})
         if not on:
             d, g0, self.sags = 0.0, 1.0, {}
+            self.load_on, self.load_toggles = False, []
         self.drift_total = d
         self.gain_factor = g0
         self.terminated = False
@@ -281,10 +303,29 @@ class ResonantDriveTask:
         self.natural_frequency = sc.tray_natural_frequency
         self.velocity = 0.0
         self.electrical_power = 0.0
+        self.empty_tray_mass = float(sc.tray_mass)
+        self.load_mass = self.opts.load_step * self.bed_mass
+        self.set_load(env, self.load_on)
+
+    def set_load(self, env, on: bool) -> None:
+        """Put the riding load on the tray (or take it off): m_t in ``prm`` in place, at the
+        tray's current velocity; the change of its kinetic energy goes to the energy ledger
+        as energy brought in (as a re-fed particle's does), so the guard stays balanced."""
+        world = env.sim.world
+        new = self.empty_tray_mass + (self.load_mass if on else 0.0)
+        old = float(world.prm[L.K_TRAY_M])
+        v = float(world.drive[L.DR_V])
+        world.diag[L.D_E_REMOVED] -= 0.5 * (new - old) * v * v
+        world.prm[L.K_TRAY_M] = new
+        self.tray_mass = new
+        self.load_on = on
 
     def before_step(self, env) -> None:
-        """Drift of the springs and mains sag for this interval (in place on ``prm``)."""
+        """Drift of the springs, mains sag and load changes for this interval (in place on
+        ``prm``)."""
         prm = env.sim.world.prm
+        if self.k in self.load_toggles:
+            self.set_load(env, not self.load_on)
         if self.k in self.sags:
             self.gain_factor = self.sags[self.k]
             prm[L.K_TRAY_F0] = self.nominal[L.K_TRAY_F0] * self.gain_factor
