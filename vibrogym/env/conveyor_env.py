@@ -310,6 +310,10 @@ class VibroConveyorEnv(gym.Env):
       ``VibroFeedRate-v0`` changed before its first benchmark release (issue 15): control
       interval 0.1 -> 0.05 s, 300 -> 600 steps (still 30 s), scene ``feeder`` -> ``feed_rate``
       (a 0.12 m trough); returns of the earlier build are not comparable.
+      ``VibroResonantDrive-v0`` gained a load change within the episode before its first
+      benchmark release (2026-12-17: a riding load toggled on the tray at medium and hard,
+      ``task_options`` ``load_step`` / ``load_events``); returns of the earlier build are
+      not comparable.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
