@@ -9,7 +9,10 @@
   plant (``envs/feed_rate.toml``, nominal material, 100 Hz) -- the "volumetric mode"
   table a feeder ships with; on another plant (a ``plant_split`` draw, a lot change) it is
   off and the PI's integral corrects it.
-* :class:`FeedRateOracle` -- the same controller given the **true** plant's lookup: at
+* :class:`FeedRateOracle` -- the same controller given the **true** plant: its feedback is
+  the true mass flow over the last second (the reward's Q, ``info["mass_flow"]``; no scale
+  lag, noise, quantisation or tares; ``true_flow=False``: the scale's estimate as the
+  reference), and its lookup the true plant's: at
   reset it measures the flow of copies of the episode's actual plant (its scene with the
   split's draws, its pile, and every material of the episode's lot changes, read from
   the task's event list) at two amplitudes (:func:`measure_flow`), warps the nominal
@@ -150,9 +153,10 @@ class FeedRateOracle(FeedRateReference):
     their counting window starts (:func:`measure_flow`)."""
 
     def __init__(self, measure_time: float = MEASURE_TIME, measure_from: float = MEASURE_FROM,
-                 **kw):
+                 true_flow: bool = True, **kw):
         super().__init__(**kw)
         self.measure_time, self.measure_from = float(measure_time), float(measure_from)
+        self.true_flow = bool(true_flow)
         if not 0 <= self.measure_from < self.measure_time:
             raise ValueError(f"measure_from = {measure_from!r} is invalid: a number in "
                              f"[0, measure_time = {measure_time!r}) s")
@@ -175,6 +179,14 @@ class FeedRateOracle(FeedRateReference):
                                     list(zip(amps, by_value[v]))) for v in lots]
         self.lot = 0
         self.lookup_q, self.lookup_a = self.lookups[0]
+
+    def _measure(self, info) -> None:
+        """``true_flow``: the true mass flow over the last second (the reward's Q,
+        ``info["mass_flow"]``) instead of the scale's lagged, noisy, tared estimate."""
+        if not self.true_flow:
+            return super()._measure(info)
+        self.flow = float(info["mass_flow"])
+        self.started = self.started or self.flow > 0.0
 
     def act(self, obs, info) -> np.ndarray:
         lot = int(info.get("lot", 0))
