@@ -18,7 +18,7 @@ study's: |error| - 2 se > 5 %.
 
 Resumable: every (scene, fidelity, drive, seed) run is one JSON line in ``--data``
 (``benchmarks/data/scene_fidelity.jsonl``); a rerun skips what is there.  The summary
-table goes to the ``scene-fidelity`` block of ``--markdown`` when given.
+table goes to the ``scene-fidelity-<scene>`` block of ``--markdown`` when given.
 """
 from __future__ import annotations
 
@@ -145,7 +145,7 @@ def main(argv=None) -> int:
                     + " ".join(argv if argv is not None else sys.argv[1:]))
     print(text)
     if args.markdown:
-        replace_block(args.markdown, BLOCK, text)
+        replace_block(args.markdown, f"{BLOCK}-{args.scene}", text)
     return 0
 
 
