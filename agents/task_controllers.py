@@ -116,6 +116,20 @@ def _resonant_constants() -> list:
     return [list(a) for a in resonant_reference.CONSTANT_ACTIONS]
 
 
+# spec of the resonant-drive task at easy (docs/tasks.md, VibroResonantDrive-v0; a choice of
+# the task): mean |V - V*| <= 10 mm/s (10 % of the top setpoint) and the tray never strikes
+RESONANT_SPEC = {"tracking_error": 10e-3, "striking": 0.0}
+
+
+def _resonant_spec(metrics: dict):
+    err, strikes = metrics.get("tracking_error"), metrics.get("striking")
+    if err is None or strikes is None:
+        return False, "no tracking_error / striking metric"
+    ok = err <= RESONANT_SPEC["tracking_error"] and strikes <= RESONANT_SPEC["striking"]
+    return bool(ok), (f"mean |V - V*| = {1e3 * err:.1f} mm/s (spec <= 10 mm/s), striking "
+                      f"{strikes:g} per episode (spec 0)")
+
+
 def _dosing(name):
     def factory(env_id, difficulty, plant_split):
         from agents import dosing_reference
@@ -153,6 +167,7 @@ CONTROLLERS: dict[str, dict] = {
         "reference": _resonant("reference"),
         "oracle": _resonant("oracle"),
         "constants": _resonant_constants(),
+        "spec": _resonant_spec,
     },
     "VibroConveyor-v0": {
         "reference": _conveyor_reference,

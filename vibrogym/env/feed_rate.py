@@ -362,7 +362,10 @@ def flow_metrics(mass_flow, setpoint, time, flow_high=FLOW_RANGE[1]) -> dict:
 # the task's benchmark entries, registered by vibrogym.benchmark (see its end)
 ENV_ID = "VibroFeedRate-v0"
 METRIC_RECORD = METRIC_KEYS
-REFERENCE = None          # (J_ref, J_random) at medium / test_interp: not measured yet
+# (J_ref, J_random) at medium on test_interp: 10 episodes (seeds 10000-10009) of
+# benchmarks/tasks_report.py; agents/feed_rate_reference.FeedRateReference() (episode sd
+# 9.1) and random_policy(seed=0); docs/tasks.md
+REFERENCE = (-69.38, -265.12)
 
 
 def episode_metrics(episode) -> dict:

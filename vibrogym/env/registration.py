@@ -47,8 +47,8 @@ TASK_EPISODE_STEPS = {kw["task"]: EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS)
 REWARD_THRESHOLDS = {
     "VibroConveyor-v0": -7.382,
     "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
-    "VibroFeedRate-v0": None,
-    "VibroResonantDrive-v0": -135.16,
+    "VibroFeedRate-v0": -69.38,      # FeedRateReference, medium / test_interp, 10 episodes
+    "VibroResonantDrive-v0": -141.13,  # ResonantCascade, medium / test_interp, 20 episodes
     "VibroDosing-v0": -14.983,
     "VibroSurge-v0": -75.48,     # SurgeLevelP, medium / test_interp, 4 episodes (provisional)
 }

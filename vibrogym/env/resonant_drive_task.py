@@ -390,10 +390,10 @@ ResonantDriveConfig.TASK_CLASS = ResonantDriveTask
 ENV_ID = "VibroResonantDrive-v0"
 METRIC_RECORD = ("conveying_velocity", "setpoint", "electrical_power", "struck",
                  "conveyed_mass_rate", "time")
-# (J_ref, J_random) at medium on test_interp: 8 episodes of evaluate(..., episodes=8) (seeds
-# 10000-10007); J_ref agents/resonant_reference.reference(), J_random random_policy(seed=0);
-# episode sd 25.68 and 94.92 (docs/tasks.md, "VibroResonantDrive-v0")
-REFERENCE = (-135.16, -417.43)
+# (J_ref, J_random) at medium on test_interp with the load change: 20 episodes (seeds
+# 10000-10019) of benchmarks/tasks_report.py; J_ref agents/resonant_reference.reference()
+# (episode sd 32.2), J_random random_policy(seed=0) (sd 97.2); docs/tasks.md
+REFERENCE = (-141.13, -397.56)
 
 
 def episode_metrics(episode) -> dict:
