@@ -70,7 +70,8 @@ class FeedRatePI:
         self.tares = 0
         self.started = False
 
-    def _measure(self, info) -> None:
+    def measure(self, info) -> None:
+        """Update the flow estimate from a step's info (the scale reading; tares)."""
         w = float(info.get("scale_reading", 0.0))
         if w < self.last_reading - self.tare_threshold:      # a tare: keep C continuous
             self.offset += self.last_reading
@@ -87,7 +88,7 @@ class FeedRatePI:
         if self.env is None:
             raise RuntimeError("FeedRatePI.act() called before reset(obs, info, env)")
         if "mass_flow" in info:                 # a step's info (not the reset's)
-            self._measure(info)
+            self.measure(info)
         q_set = float(obs[self.i_setpoint]) * self.flow_scale
         a_lo, a_hi = self.cfg.amplitude_range
         a_ff = float(np.interp(q_set, self.lookup_q, self.lookup_a)) if self.feed_forward \

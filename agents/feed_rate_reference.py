@@ -180,11 +180,11 @@ class FeedRateOracle(FeedRateReference):
         self.lot = 0
         self.lookup_q, self.lookup_a = self.lookups[0]
 
-    def _measure(self, info) -> None:
+    def measure(self, info) -> None:
         """``true_flow``: the true mass flow over the last second (the reward's Q,
         ``info["mass_flow"]``) instead of the scale's lagged, noisy, tared estimate."""
         if not self.true_flow:
-            return super()._measure(info)
+            return super().measure(info)
         self.flow = float(info["mass_flow"])
         self.started = self.started or self.flow > 0.0
 
