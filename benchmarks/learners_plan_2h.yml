@@ -1,8 +1,8 @@
 # What one ~2 h background run on one core can afford (session of 2026-12-17: the VM ran the
 # kernels ~4x slower than the speeds in docs/speed.md's first tables, so ~40-60 env steps/s
 # per training process; SAC/TQC ~15-20 env steps/s with their gradient steps): the entry
-# task with every algorithm, SAC (the sample-efficient candidate) on 3 seeds, and
-# VibroResonantDrive-v0 at medium with SAC and PPO on one seed of 10 k steps each.  5 evaluation
+# task with every algorithm, SAC (the sample-efficient candidate) on 3 seeds (run
+# 2026-12-17: 6458 s wall, 85,720 env steps; docs/benchmark.md).  5 evaluation
 # episodes per (controller, seed, split).  Far below benchmarks/learners_plan.yml: a first
 # measured row per algorithm, not a budget that can be expected to reach the reference.
 #   NUMBA_NUM_THREADS=1 python benchmarks/learners.py --plan benchmarks/learners_plan_2h.yml
@@ -18,12 +18,13 @@ tasks:
       ppo: {timesteps: 20000, seeds: [0]}
       tqc: {timesteps: 10000, seeds: [0]}
       recurrentppo: {timesteps: 10000, seeds: [0]}
-  VibroResonantDrive-v0:         # the fastest issue-15 task; its oracle leaves room (docs/tasks.md)
-    difficulties: [medium]
-    constants: [[-0.4, 0.0], [-0.2, 0.0], [0.0, 0.0]]   # duty 0.3 / 0.4 / 0.5 at 100 Hz
-    learners:
-      sac: {timesteps: 10000, seeds: [0]}
-      ppo: {timesteps: 10000, seeds: [0]}
+  # next (not run yet): VibroResonantDrive-v0, the issue-15 task with room above the reference
+  # VibroResonantDrive-v0:
+  #   difficulties: [medium]
+  #   constants: [[-0.4, 0.0], [-0.2, 0.0], [0.0, 0.0]]   # duty 0.3 / 0.4 / 0.5 at 100 Hz
+  #   learners:
+  #     sac: {timesteps: 10000, seeds: [0]}
+  #     ppo: {timesteps: 10000, seeds: [0]}
 quick:
   tasks: [VibroConveyor-v0]
   episodes: 1
