@@ -224,6 +224,24 @@ def _gate(value, passed, text):
     return {"value": value, "passed": passed, "text": text}
 
 
+def gate_window(j_ref, j_oracle, j_constant, ref_std) -> dict | None:
+    """The range of D = J_ref - J_random in which gates 1, 3 and 4 can hold together.
+
+    With S = 100 (J - J_random) / D: gate 1 (S(best constant) <= 50) holds iff
+    D <= 2 (J_ref - J_const); gate 3 (S(oracle) >= 120) iff D <= 5 (J_oracle - J_ref);
+    gate 4 (sd(J_ref) < 10 % of D) iff D > 10 sd.  So ``low`` = 10 sd, ``high`` = the
+    smaller of the two upper bounds (``high_gate1``, ``high_gate3``), ``feasible`` =
+    low < high: when it is False no random baseline can pass all three, and the task (its
+    disturbances or sensing) must widen the oracle's or the constant's gap to the reference.
+    None when a number is missing."""
+    if None in (j_ref, j_oracle, j_constant, ref_std):
+        return None
+    h1, h3 = 2.0 * (j_ref - j_constant), 5.0 * (j_oracle - j_ref)
+    low, high = 10.0 * ref_std, min(h1, h3)
+    return {"low": low, "high": high, "high_gate1": h1, "high_gate3": h3,
+            "feasible": bool(low < high)}
+
+
 def summarise(task: Task, store: Store) -> dict:
     a = task.args
     rand = collect(task, store, "random", task.medium, a.episodes)
@@ -287,6 +305,8 @@ def summarise(task: Task, store: Store) -> dict:
         "policies": {name: c["policy"] for name, c in (("random", rand), ("best_constant", const),
                                                      ("reference", ref), ("oracle", orc))
                      if c is not None},
+        "gate_window": gate_window(j["reference"], j["oracle"], j["best_constant"],
+                                   None if ref is None else ref["std_return"]),
         "gates": gates, "all_gates_passed": complete and all(g["passed"] for g in gates.values()),
         "missing": task.missing,
         "reward_threshold_measured": j["reference"],
@@ -321,6 +341,13 @@ def markdown(summaries: list, args, eval_wall: float) -> str:
         g = s["gates"]
         spread = g["reference_spread_lt_10pct"]["value"]
         se = s.get("score_se") or {}
+        w = s.get("gate_window")
+        window = "" if w is None or s["J"]["random"] is None else (
+            f" Gates 1, 3, 4 can hold together only for {w['low']:.1f} < J_ref - J_random <= "
+            f"{w['high']:.1f} (gate 1 <= {w['high_gate1']:.1f}, gate 3 <= {w['high_gate3']:.1f}, "
+            f"gate 4 > {w['low']:.1f}): "
+            + (f"{'empty' if not w['feasible'] else 'open'}; measured "
+               f"{s['J']['reference'] - s['J']['random']:.1f}."))
         notes.append(f"* `{s['env_id']}`: spec at easy ({s['easy_difficulty'] or 'no levels'}): "
                      f"{g['reference_spec_at_easy']['text']}; reference sd / (J_ref - J_random) "
                      f"= {_f(spread, '{:.3f}')} per episode, "
@@ -332,7 +359,7 @@ def markdown(summaries: list, args, eval_wall: float) -> str:
                      + ("; ".join(f"{k}: {v}" for k, v in s["missing"].items()) or "all roles "
                         "registered")
                      + f"; {s['env_steps']} env steps, {s['wall_s']:.0f} s in the evaluations "
-                       "summarised (the constant search besides).")
+                       "summarised (the constant search besides)." + window)
     cmd = "python benchmarks/tasks_report.py " + " ".join(args.argv)
     return "\n".join(rows) + "\n\n" + "\n".join(notes) + (
         f"\n\nS = 100 (J - J_random) / (J_ref - J_random); J = mean return over the "

@@ -276,3 +276,28 @@ def test_task_gif_quick_writes_a_small_looping_gif(tmp_path):
     im = Image.open(path)
     assert im.format == "GIF" and im.n_frames == 3 and im.info["loop"] == 0
     assert im.size == (320, 160 + 16) and path.stat().st_size < 1_000_000
+
+
+def test_gate_window_matches_the_gates_over_random_baselines():
+    """gate_window's interval of J_ref - J_random is where gates 1, 3, 4 hold (brute force)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("tasks_report", ROOT / "benchmarks" /
+                                                  "tasks_report.py")
+    tr = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tr)
+    # the resonant drive's gate numbers of 2026-12-17: window (321.8, 342.05]
+    w = tr.gate_window(-141.13, -72.72, -362.20, 32.18)
+    assert w["low"] == pytest.approx(321.8) and w["high"] == pytest.approx(342.05)
+    assert w["high_gate1"] == pytest.approx(442.14) and w["feasible"]
+    # dosing's: empty
+    assert not tr.gate_window(-14.98, -10.33, -33.45, 7.08)["feasible"]
+    assert tr.gate_window(-1.0, None, -2.0, 0.1) is None
+    for j_ref, j_or, j_c, sd in ((-141.13, -72.72, -362.20, 32.18), (-69.38, -60.60, -214.11, 9.12),
+                                 (-10.0, -1.0, -80.0, 2.0)):
+        w = tr.gate_window(j_ref, j_or, j_c, sd)
+        for j_rand in np.linspace(j_ref - 2000.0, j_ref - 1e-3, 20001):
+            d = j_ref - j_rand
+            s_c, s_o = (100.0 * (j - j_rand) / d for j in (j_c, j_or))
+            all_pass = s_c <= 50 and s_o >= 120 and sd < 0.1 * d
+            inside = w["low"] < d <= w["high"]
+            assert all_pass == inside or abs(d - w["low"]) < 1e-6 or abs(d - w["high"]) < 1e-6
