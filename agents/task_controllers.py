@@ -89,8 +89,8 @@ def _feed_rate_oracle(env_id, difficulty, plant_split):
 
 # spec of the feed-rate task at easy (a choice of this module, after LIW practice of a
 # +-2 % (2 sigma) short-term repeatability of setpoint for good feeders, loosened for a
-# 20-diameter trough whose 1 s catches hold a handful of particles): repeatability (2 sigma
-# of 1 s catches, % of setpoint) <= 20 % and mean |Q - Q*| <= 10 g/s
+# 20-diameter trough whose catches hold a handful of particles): repeatability (2 sigma
+# of 2 s catches, % of setpoint; feed_rate.CATCH_SECONDS) <= 20 % and mean |Q - Q*| <= 10 g/s
 FEED_RATE_SPEC = {"repeatability": 20.0, "tracking_error": 0.010}
 
 
@@ -99,8 +99,8 @@ def _feed_rate_spec(metrics: dict):
     if rep is None or err is None:
         return False, "no repeatability / tracking_error metric"
     ok = rep <= FEED_RATE_SPEC["repeatability"] and err <= FEED_RATE_SPEC["tracking_error"]
-    return bool(ok), (f"repeatability 2 sigma = {rep:.1f} % (spec <= 20 %), mean |Q - Q*| = "
-                      f"{1e3 * err:.1f} g/s (spec <= 10 g/s)")
+    return bool(ok), (f"repeatability 2 sigma = {rep:.1f} % of 2 s catches (spec <= 20 %), "
+                      f"mean |Q - Q*| = {1e3 * err:.1f} g/s (spec <= 10 g/s)")
 
 
 def _resonant(name):

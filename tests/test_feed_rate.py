@@ -164,14 +164,19 @@ def test_flow_metrics_on_a_hand_made_episode():
     t = (np.arange(200) + 1) * 0.1
     sp = np.where(t <= 10.0 + 1e-9, 0.05, 0.10)
     q = np.where(t <= 2.0 + 1e-9, 0.0, 0.05)
-    for sec, v in zip((6, 7, 8, 9), (0.055, 0.045, 0.055, 0.045)):
+    for sec, v in zip((6, 7, 8, 9), (0.055, 0.055, 0.045, 0.045)):
         q[sec * 10 - 1] = v                     # the catches of whole seconds 6 .. 9
     q[100:130] = 0.07
     q[130:] = 0.102
-    m = flow_metrics(q, sp, t)
-    # held catches: 6 .. 10 s (0.055, 0.045, 0.055, 0.045, 0.05; mean 0.05) and 16 .. 20 s
+    m1 = flow_metrics(q, sp, t, catch_seconds=1)
+    # 1 s catches held: 6 .. 10 s (0.055, 0.055, 0.045, 0.045, 0.05; mean 0.05) and 16 .. 20 s
     # (all 0.102): relative deviations +-0.1 four times, zero six times
-    assert m["repeatability"] == pytest.approx(200 * np.sqrt(4 * 0.01 / 10))
+    assert m1["repeatability"] == pytest.approx(200 * np.sqrt(4 * 0.01 / 10))
+    m = flow_metrics(q, sp, t)          # the default 2 s catches
+    # 2 s catches: 6-7 s 0.055, 8-9 s 0.045 (10 s left over), 16-17 and 18-19 s 0.102:
+    # deviations +-0.1 and 0, 0
+    assert m["repeatability"] == pytest.approx(200 * np.sqrt(2 * 0.01 / 4))
+    assert m1["linearity"] == pytest.approx(m["linearity"])
     assert m["linearity"] == pytest.approx(100 * 0.002 / 0.15)
     assert m["settling_time"] == pytest.approx(3.1)          # 102 g/s from the step at 13.1 s
     assert m["startup_time"] == pytest.approx(2.1)

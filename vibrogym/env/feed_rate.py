@@ -35,7 +35,7 @@ of b, seen on the soft test feeder), so a lower gate is per episode only
 
 **Physical metrics** (:func:`flow_metrics`; :func:`episode_metrics` is registered with
 :mod:`vibrogym.benchmark` when that module is imported): tracking error,
-repeatability (2 sigma of 1 s catches at a held setpoint), linearity, settling and
+repeatability (2 sigma of 2 s catches at a held setpoint), linearity, settling and
 start-up time; the evaluation's held-out piles (``pile_index`` 100 + k % 4) and the
 reference returns are registered there too.  SI units (kg, s, m).
 """
@@ -296,6 +296,12 @@ FeedRateConfig.TASK_CLASS = FeedRateTask
 SETTLE_BAND = 0.15        # settled: the 1 s flow within +-15 % of the setpoint ...
 SETTLE_HOLD = 2.0         # s, ... for this long (or to the segment's end)
 CATCH_AFTER = 5.0         # s after a setpoint change: catches from here on are "held setpoint"
+# s, the length of a catch sample: 2 s, not 1 s, because a 1 s catch at the low setpoints
+# holds 5-10 particles and its scatter is the discharge's granularity (on the reference at
+# easy, 6 episodes, 2 sigma was 25.2 % with 1 s catches, 11.1 % with 2 s: a fall by 2.3x,
+# more than the sqrt(2) of independent samples -- adjacent seconds are anti-correlated, a
+# particle late for one second lands in the next; docs/tasks.md)
+CATCH_SECONDS = 2
 METRIC_KEYS = ("mass_flow", "setpoint", "time")
 
 
@@ -306,13 +312,16 @@ def _segments(setpoint) -> list:
     return list(zip(cuts[:-1], cuts[1:]))
 
 
-def flow_metrics(mass_flow, setpoint, time, flow_high=FLOW_RANGE[1]) -> dict:
+def flow_metrics(mass_flow, setpoint, time, flow_high=FLOW_RANGE[1],
+                 catch_seconds: int = CATCH_SECONDS) -> dict:
     """Physical metrics of one feed-rate episode from its per-step ``info`` values.
 
     ``mass_flow``: Q_true, the mass discharged over the last second per second (kg/s),
-    ``setpoint`` (kg/s) and ``time`` (s, the interval ends).  A **catch** is the mass of a
-    whole second: ``mass_flow`` at the steps whose end time is a whole second.  Held
-    catches: those that end at least ``CATCH_AFTER`` + 1 s after the setpoint changed.
+    ``setpoint`` (kg/s) and ``time`` (s, the interval ends).  A **catch** is the mass
+    discharged in ``catch_seconds`` consecutive whole seconds (the mean of ``mass_flow``
+    at the steps whose end time is a whole second, in blocks of ``catch_seconds`` within a
+    setpoint's held part; a left-over partial block is dropped).  Held seconds: those that
+    end at least ``CATCH_AFTER`` + 1 s after the setpoint changed.
 
     * ``tracking_error`` (kg/s): mean |Q_true - Q*| over the steps;
     * ``repeatability`` (%): 2 sigma of the held catches relative to the mean catch of
@@ -335,8 +344,9 @@ def flow_metrics(mass_flow, setpoint, time, flow_high=FLOW_RANGE[1]) -> dict:
     for i, (a, b) in enumerate(_segments(sp)):
         t0 = t[a] - dt                                  # the segment's setpoint is on from t0
         held = [j for j in range(a, b) if whole[j] and t[j] >= t0 + CATCH_AFTER + 1.0 - 1e-9]
-        if len(held) >= 2:
-            c = q[held]
+        n_catch = len(held) // catch_seconds
+        if n_catch >= 2:
+            c = q[held[:n_catch * catch_seconds]].reshape(n_catch, catch_seconds).mean(axis=1)
             devs.extend(c / c.mean() - 1.0)
             biases.append(abs(c.mean() - sp[a]))
         inside = np.abs(q[a:b] - sp[a]) <= SETTLE_BAND * sp[a]
