@@ -5,8 +5,12 @@ lookup feed-forward (the "gravimetric mode" of a loss-in-weight feeder, run gain
   env's ``info["scale_reading"]``, the newest entry of the observation's scale history),
   keeps the cumulative mass C_k = W_k + offset, and estimates the flow as the least-squares
   slope of C over the last ``window`` s.  **Tare handling:** a drop of the reading by more
-  than ``tare_threshold`` (kg) is a tare: the previous reading is added to the offset, so C
-  stays continuous (what landed in the tare's interval is in W_k).
+  than ``tare_threshold`` (kg) and by more than ``tare_fraction`` of the previous reading
+  is a tare (a tare empties the scale: the reading falls to about 0): the previous reading
+  is added to the offset, so C stays continuous (what landed in the tare's interval is in
+  W_k).  The relative condition keeps the scale's noise from faking tares: with an
+  absolute threshold of 3 g alone, a scale of 2 g noise (sd) faked 9 tares in a 30 s
+  episode and the loop ran away (docs/tasks.md, VibroFeedRate-v0).
 * **Feed-forward.**  a_ff(Q*) interpolates ``lookup`` (pairs (Q kg/s, amplitude m) at
   ``frequency``), by default the default feeder's measured flow (docs/tasks.md).
 * **PI.**  a = sat(a_ff(Q*) + Kc e + I), I += Kc dt / tau_I e with e = Q* - Q_est; the
@@ -38,13 +42,17 @@ class FeedRatePI:
 
     def __init__(self, kc: float = 4.0e-4, tau_i: float = 1.5, frequency: float = 100.0,
                  lookup=DEFAULT_LOOKUP, window: float = 1.0, tare_threshold: float = 3e-3,
-                 feed_forward: bool = True, start_mass: float = 0.02):
+                 feed_forward: bool = True, start_mass: float = 0.02,
+                 tare_fraction: float = 0.5):
         self.kc, self.tau_i, self.frequency = float(kc), float(tau_i), float(frequency)
         q, a = np.asarray(lookup, dtype=float).T
         if np.any(np.diff(q) <= 0):
             raise ValueError("lookup must have increasing flows")
         self.lookup_q, self.lookup_a = q, a
         self.window, self.tare_threshold = float(window), float(tare_threshold)
+        self.tare_fraction = float(tare_fraction)
+        if not 0.0 <= self.tare_fraction < 1.0:
+            raise ValueError(f"tare_fraction = {tare_fraction!r} is invalid: a number in [0, 1)")
         self.feed_forward = bool(feed_forward)
         self.start_mass = float(start_mass)
         self.env = None
@@ -73,7 +81,9 @@ class FeedRatePI:
     def measure(self, info) -> None:
         """Update the flow estimate from a step's info (the scale reading; tares)."""
         w = float(info.get("scale_reading", 0.0))
-        if w < self.last_reading - self.tare_threshold:      # a tare: keep C continuous
+        drop = self.last_reading - w
+        if drop > self.tare_threshold and drop > self.tare_fraction * self.last_reading:
+            # a tare (the scale emptied): keep C continuous
             self.offset += self.last_reading
             self.tares += 1
         self.last_reading = w

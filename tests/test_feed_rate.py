@@ -246,3 +246,35 @@ def test_reference_and_oracle_beat_a_constant_drive(split):
     for ep in eps.values():
         assert ep.episode_return > const.episode_return
         assert mae(ep) < mae(const)
+
+
+def test_flow_estimate_counts_real_tares_not_scale_noise():
+    """FeedRatePI.measure on a synthetic scale: 100 g/s for 10 s with a tare at 5 s, read with
+    2 g (sd) white noise every 0.05 s.  The one tare is found (the cumulative mass stays
+    continuous, so the 1 s least-squares flow stays at 100 g/s within 5 g/s after it); noise
+    drops of several grams are not tares (an absolute 3 g test alone fakes them)."""
+    from collections import deque
+
+    def estimator(**kw):
+        pi = FeedRatePI(**kw)
+        pi.dt, pi.offset, pi.tares, pi.started, pi.last_reading = 0.05, 0.0, 0, False, 0.0
+        pi.flow = 0.0
+        pi.mass = deque([0.0], maxlen=21)
+        return pi
+
+    rng = np.random.default_rng(3)
+    t = np.arange(1, 201) * 0.05
+    landed = 0.1 * np.where(t < 5.0, t, t - 5.0)             # tared at 5 s
+    readings = landed + rng.normal(0.0, 2e-3, t.size)
+    pi, naive = estimator(), estimator(tare_fraction=0.0)
+    flows = []
+    for w in readings:
+        pi.measure({"scale_reading": w})
+        naive.measure({"scale_reading": w})
+        flows.append(pi.flow)
+    assert pi.tares == 1
+    assert naive.tares > 1                                   # the absolute test alone
+    after = np.asarray(flows)[(t > 6.5)]
+    assert np.all(np.abs(after - 0.1) < 5e-3)
+    with pytest.raises(ValueError, match="tare_fraction"):
+        FeedRatePI(tare_fraction=1.0)
