@@ -82,6 +82,8 @@ def test_bad_options_raise_value_error():
         ResonantDriveConfig(a_max=0.0)
     with pytest.raises(ValueError, match="drift"):
         ResonantDriveConfig(drift=0.9)
+    with pytest.raises(ValueError, match="setpoint_strata"):
+        ResonantDriveConfig(setpoint_strata=0)
     with pytest.raises(ValueError, match="unknown: 'bogus'"):
         make(task_options=dict(bogus=1))
     with pytest.raises(ValueError, match="setpoint"):
@@ -248,3 +250,28 @@ def test_load_change_steps_the_tray_mass_and_books_its_energy():
     assert cfg.load_events == 0 and cfg.load_step == 0.0
     with pytest.raises(ValueError, match="load_step"):
         ResonantDriveConfig(load_step=-1.0)
+
+
+def test_setpoint_strata_cycle_the_bands_and_keep_the_other_draws():
+    """With k strata the random schedule's setpoints visit the k bands of velocity_range in a
+    permuted order (band index = position mod k); times, drift, sag and load draws are those of
+    the plain uniform schedule (strata 1) on the same seed."""
+    kw = dict(task_options=dict(horizon=10.0, step_every=(1.0, 2.0)))
+    lo, hi = ResonantDriveConfig().velocity_range
+    width = (hi - lo) / 3
+    for seed in range(5):
+        plain = make(**{**kw, "task_options": {**kw["task_options"], "setpoint_strata": 1}})
+        strat = make(**{**kw, "task_options": {**kw["task_options"], "setpoint_strata": 3}})
+        plain.reset(seed=seed)
+        strat.reset(seed=seed)
+        tp, ts = plain.unwrapped.task, strat.unwrapped.task
+        assert sorted(tp._changes) == sorted(ts._changes) and len(ts._changes) >= 4
+        assert (tp.drift_total, tp.gain_factor, tp.sags, tp.load_on, tp.load_toggles) == \
+            (ts.drift_total, ts.gain_factor, ts.sags, ts.load_on, ts.load_toggles)
+        values_p = [tp.value] + [tp._changes[k] for k in sorted(tp._changes)]
+        values_s = [ts.value] + [ts._changes[k] for k in sorted(ts._changes)]
+        bands = [int((v - lo) // width) for v in values_s]
+        assert sorted(bands[:3]) == [0, 1, 2]                    # a permutation ...
+        assert all(b == bands[i % 3] for i, b in enumerate(bands))   # ... repeated
+        for vp, vs, b in zip(values_p, values_s, bands):         # same place within the band
+            assert (vs - lo - b * width) / width == pytest.approx((vp - lo) / (hi - lo), abs=1e-12)

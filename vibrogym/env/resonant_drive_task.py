@@ -44,7 +44,8 @@ particles without breaking the mass balance): its load changes between episodes
 
 **Reward** per interval: -|V - V*| / ``tracking_scale`` - ``power_weight`` P_el / P_ref,
 with V the interval's true conveying velocity (``info["conveying_velocity"]``), V* the
-setpoint (a new one U(``velocity_range``) every U(``step_every``) s), P_el the drive's
+setpoint (a new one every U(``step_every``) s, uniform within one of ``setpoint_strata`` bands
+of ``velocity_range`` taken in a random order: :meth:`ResonantDriveTask._stratify`), P_el the drive's
 electrical power: the measured mechanical power (``Simulation.drive_power``, >= 0) plus
 the coil's copper loss ``coil_loss`` P_ref (g u)^2 (assumed: a coil current proportional to
 the force; at full duty the copper loss equals the empty tray's full power P_ref), P_ref
@@ -127,6 +128,8 @@ class ResonantDriveConfig:
     a_max: float = 0.3e-3                # m, peak stroke at which the tray strikes
     strike_penalty: float = 3.0          # reward per interval left in the horizon on striking
     step_every: tuple = (2.5, 5.0)       # s, time between setpoint steps ("random" schedule)
+    setpoint_strata: int = 3             # "random" schedule: setpoints cycle through this many
+                                         # equal bands of velocity_range (1: plain uniform)
     horizon: float = 10.0                # s, the episode (drift span; events in [0.15, 0.9] of it)
     velocity_delay: float | None = None  # s, surface-velocity sensor delay
     velocity_noise: float | None = None  # m/s, its noise (sd)
@@ -167,6 +170,9 @@ class ResonantDriveConfig:
             s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
                                    "a finite number >= 0", lambda v: v >= 0))
         table = DIFFICULTY[self.difficulty]
+        s(self, "setpoint_strata", V.integer("task_options['setpoint_strata']",
+                                             self.setpoint_strata, "an integer >= 1",
+                                             lambda v: v >= 1))
         for name in ("sag_events", "load_events"):
             value = table[name] if getattr(self, name) is None else getattr(self, name)
             s(self, name, V.integer(f"task_options[{name!r}]", value, "an integer >= 0",
@@ -278,6 +284,8 @@ class ResonantDriveTask:
         self.load_on = bool(rng.random() < 0.5) and opts.load_events > 0
         self.load_toggles = sorted({int(round(rng.uniform(*span) / dt))
                                     for _ in range(opts.load_events)})
+        if self.schedule == "random" and opts.setpoint_strata > 1:
+            self._stratify(rng, first is None)
         if not on:
             d, g0, self.sags = 0.0, 1.0, {}
             self.load_on, self.load_toggles = False, []
@@ -289,6 +297,28 @@ class ResonantDriveTask:
         self.camera = Sensor(SensorConfig(noise_std=opts.velocity_noise, delay=opts.velocity_delay,
                                           dropout=opts.dropout), dt, rng.spawn(1)[0])
         self.camera_reading, self.camera_valid = self.camera.reset(0.0), True
+
+    def _stratify(self, rng, first_drawn: bool) -> None:
+        """Setpoints in bands: the episode's drawn setpoints (the first unless given, then
+        each change, in time order) take the bands of ``velocity_range`` cut into
+        ``setpoint_strata`` equal parts in a random order repeated; each keeps its uniform
+        draw's position within the range as its position within its band.  Every episode
+        so visits low, middle and high setpoints (less episode-to-episode spread of the
+        returns, docs/tasks.md).  One permutation draw, after the schedule's other draws."""
+        lo, hi = self.opts.velocity_range
+        k = self.opts.setpoint_strata
+        order = rng.permutation(k)
+        width = (hi - lo) / k
+
+        def band(i, v):
+            return lo + (order[i % k] + (v - lo) / (hi - lo)) * width
+
+        i = 0
+        if first_drawn:
+            self.value, i = band(0, self.value), 1
+        for j, step in enumerate(sorted(self._changes)):
+            self._changes[step] = float(band(i + j, self._changes[step]))
+        self.value = float(self.value)
 
     # ---------------------------------------------------------------- hooks
     def start(self, env) -> None:
