@@ -84,6 +84,8 @@ def test_bad_options_raise_value_error():
         ResonantDriveConfig(drift=0.9)
     with pytest.raises(ValueError, match="setpoint_strata"):
         ResonantDriveConfig(setpoint_strata=0)
+    with pytest.raises(ValueError, match="drift_direction"):
+        ResonantDriveConfig(drift_direction="sideways")
     with pytest.raises(ValueError, match="unknown: 'bogus'"):
         make(task_options=dict(bogus=1))
     with pytest.raises(ValueError, match="setpoint"):
@@ -275,3 +277,22 @@ def test_setpoint_strata_cycle_the_bands_and_keep_the_other_draws():
         assert all(b == bands[i % 3] for i, b in enumerate(bands))   # ... repeated
         for vp, vs, b in zip(values_p, values_s, bands):         # same place within the band
             assert (vs - lo - b * width) / width == pytest.approx((vp - lo) / (hi - lo), abs=1e-12)
+
+
+def test_drift_direction_sets_the_sign_and_keeps_the_other_draws():
+    """'down' (default): f_n falls in every episode; 'either': the old random sign, with the
+    same magnitude and every other draw unchanged."""
+    signs = {"down": set(), "either": set(), "up": set()}
+    for seed in range(8):
+        tasks = {}
+        for direction in signs:
+            env = make(task_options=dict(horizon=1.0, step_every=(0.3, 0.5), drift=0.15,
+                                         drift_direction=direction))
+            env.reset(seed=seed)
+            tasks[direction] = env.unwrapped.task
+            signs[direction].add(np.sign(tasks[direction].drift_total))
+        assert abs(tasks["down"].drift_total) == abs(tasks["either"].drift_total) == \
+            abs(tasks["up"].drift_total) > 0
+        assert tasks["down"].sags == tasks["either"].sags and \
+            tasks["down"].load_toggles == tasks["either"].load_toggles
+    assert signs["down"] == {-1.0} and signs["up"] == {1.0} and signs["either"] == {-1.0, 1.0}

@@ -25,9 +25,10 @@ the tray's peak stroke over the last whole drive period (``Simulation.tray_peak`
   episode would break ``make_vec`` with a plant split; the pile is settled at the nominal
   density and relaxes under the drawn one in the first steps (as for friction);
 * spring stiffness drift (warm-up of the springs): the empty tray's natural frequency moves
-  linearly from f_n to f_n (1 + d) over ``horizon``, |d| = ``drift`` U(0.5, 1), random
-  sign: ``prm[K_TRAY_K]`` = k (1 + d t / horizon)^2 written in place each interval (the
-  damper c stays);
+  linearly from f_n to f_n (1 + d) over ``horizon``, |d| = ``drift`` U(0.5, 1), d < 0
+  (``drift_direction="down"``, the default: warming springs soften) or of either sign
+  (``"either"``, the build before 2026-12-17) or > 0 (``"up"``): ``prm[K_TRAY_K]`` =
+  k (1 + d t / horizon)^2 written in place each interval (the damper c stays);
 * mains sag: the force gain F0 times a factor g, drawn U(1 - ``sag``, 1 + ``sag``) at
   reset and again at ``sag_events`` random times (``prm[K_TRAY_F0]`` in place);
 * load change within the episode: a load of ``load_step`` x the bed's mass riding on the
@@ -137,6 +138,7 @@ class ResonantDriveConfig:
     power_noise: float | None = None     # W, drive power sensor noise
     dropout: float | None = None         # dropout of those three sensors
     drift: float | None = None           # largest relative change of f_n over the horizon
+    drift_direction: str = "down"        # "down" (warm-up softens the springs) | "up" | "either"
     sag: float | None = None             # largest relative change of the force gain
     sag_events: int | None = None        # mid-episode mains sag changes
     load_step: float | None = None       # load riding on the tray, x the bed's mass (kg/kg)
@@ -180,6 +182,8 @@ class ResonantDriveConfig:
         value = table["load_step"] if self.load_step is None else self.load_step
         s(self, "load_step", V.number("task_options['load_step']", value,
                                       "a finite number >= 0 (x the bed mass)", lambda v: v >= 0))
+        V.choice("task_options['drift_direction']", self.drift_direction,
+                 ("down", "up", "either"))
         for name in ("velocity_delay", "velocity_noise", "phase_noise", "power_noise"):
             value = table[name] if getattr(self, name) is None else getattr(self, name)
             s(self, name, V.number(f"task_options[{name!r}]", value, "a finite number >= 0",
@@ -273,6 +277,8 @@ class ResonantDriveTask:
         on = bool(options.get("disturbances", True))
         # drift d and the gain factors (drawn whatever the switch, so it changes no other draw)
         d = opts.drift * float(rng.uniform(0.5, 1.0)) * (1.0 if rng.random() < 0.5 else -1.0)
+        if opts.drift_direction != "either":     # the sign's draw is kept: no other draw moves
+            d = abs(d) if opts.drift_direction == "up" else -abs(d)
         g0 = 1.0 + opts.sag * float(rng.uniform(-1.0, 1.0))
         self.sags = {}                       # step index -> new gain factor
         span = (0.15 * opts.horizon, 0.9 * opts.horizon)
