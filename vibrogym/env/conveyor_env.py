@@ -313,7 +313,11 @@ class VibroConveyorEnv(gym.Env):
       ``VibroResonantDrive-v0`` gained a load change within the episode before its first
       benchmark release (2026-12-17: a riding load toggled on the tray at medium and hard,
       ``task_options`` ``load_step`` / ``load_events``); returns of the earlier build are
-      not comparable.
+      not comparable.  Later the same day, for the reference's seed spread (issue 15 gate 4):
+      its random setpoints cycle through three bands of the range (``setpoint_strata=3``)
+      and the stiffness drift only softens the springs (``drift_direction="down"``; the
+      earlier build: plain uniform setpoints, drift of either sign -- both still available
+      as ``task_options``); again not comparable with earlier returns.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

@@ -48,7 +48,7 @@ REWARD_THRESHOLDS = {
     "VibroConveyor-v0": -7.382,
     "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
     "VibroFeedRate-v0": -69.38,      # FeedRateReference, medium / test_interp, 10 episodes
-    "VibroResonantDrive-v0": -141.13,  # ResonantCascade, medium / test_interp, 20 episodes
+    "VibroResonantDrive-v0": -171.38,  # ResonantCascade, medium / test_interp, 50 episodes
     "VibroDosing-v0": -14.983,
     "VibroSurge-v0": -75.48,     # SurgeLevelP, medium / test_interp, 4 episodes (provisional)
 }

@@ -426,10 +426,11 @@ ResonantDriveConfig.TASK_CLASS = ResonantDriveTask
 ENV_ID = "VibroResonantDrive-v0"
 METRIC_RECORD = ("conveying_velocity", "setpoint", "electrical_power", "struck",
                  "conveyed_mass_rate", "time")
-# (J_ref, J_random) at medium on test_interp with the load change: 20 episodes (seeds
-# 10000-10019) of benchmarks/tasks_report.py; J_ref agents/resonant_reference.reference()
-# (episode sd 32.2), J_random random_policy(seed=0) (sd 97.2); docs/tasks.md
-REFERENCE = (-141.13, -397.56)
+# (J_ref, J_random) at medium on test_interp, the build with stratified setpoints and a
+# softening drift: 50 episodes (seeds 10000-10049) of benchmarks/tasks_report.py; J_ref
+# agents/resonant_reference.reference() (episode sd 27.3), J_random random_policy(seed=0)
+# (sd 71.1); docs/tasks.md
+REFERENCE = (-171.38, -468.12)
 
 
 def episode_metrics(episode) -> dict:
