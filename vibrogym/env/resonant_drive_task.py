@@ -25,9 +25,10 @@ the tray's peak stroke over the last whole drive period (``Simulation.tray_peak`
   episode would break ``make_vec`` with a plant split; the pile is settled at the nominal
   density and relaxes under the drawn one in the first steps (as for friction);
 * spring stiffness drift (warm-up of the springs): the empty tray's natural frequency moves
-  linearly from f_n to f_n (1 + d) over ``horizon``, |d| = ``drift`` U(0.5, 1), random
-  sign: ``prm[K_TRAY_K]`` = k (1 + d t / horizon)^2 written in place each interval (the
-  damper c stays);
+  linearly from f_n to f_n (1 + d) over ``horizon``, |d| = ``drift`` U(0.5, 1), d < 0
+  (``drift_direction="down"``, the default: warming springs soften) or of either sign
+  (``"either"``, the build before 2026-12-17) or > 0 (``"up"``): ``prm[K_TRAY_K]`` =
+  k (1 + d t / horizon)^2 written in place each interval (the damper c stays);
 * mains sag: the force gain F0 times a factor g, drawn U(1 - ``sag``, 1 + ``sag``) at
   reset and again at ``sag_events`` random times (``prm[K_TRAY_F0]`` in place);
 * load change within the episode: a load of ``load_step`` x the bed's mass riding on the
@@ -44,7 +45,8 @@ particles without breaking the mass balance): its load changes between episodes
 
 **Reward** per interval: -|V - V*| / ``tracking_scale`` - ``power_weight`` P_el / P_ref,
 with V the interval's true conveying velocity (``info["conveying_velocity"]``), V* the
-setpoint (a new one U(``velocity_range``) every U(``step_every``) s), P_el the drive's
+setpoint (a new one every U(``step_every``) s, uniform within one of ``setpoint_strata`` bands
+of ``velocity_range`` taken in a random order: :meth:`ResonantDriveTask._stratify`), P_el the drive's
 electrical power: the measured mechanical power (``Simulation.drive_power``, >= 0) plus
 the coil's copper loss ``coil_loss`` P_ref (g u)^2 (assumed: a coil current proportional to
 the force; at full duty the copper loss equals the empty tray's full power P_ref), P_ref
@@ -127,6 +129,8 @@ class ResonantDriveConfig:
     a_max: float = 0.3e-3                # m, peak stroke at which the tray strikes
     strike_penalty: float = 3.0          # reward per interval left in the horizon on striking
     step_every: tuple = (2.5, 5.0)       # s, time between setpoint steps ("random" schedule)
+    setpoint_strata: int = 3             # "random" schedule: setpoints cycle through this many
+                                         # equal bands of velocity_range (1: plain uniform)
     horizon: float = 10.0                # s, the episode (drift span; events in [0.15, 0.9] of it)
     velocity_delay: float | None = None  # s, surface-velocity sensor delay
     velocity_noise: float | None = None  # m/s, its noise (sd)
@@ -134,6 +138,7 @@ class ResonantDriveConfig:
     power_noise: float | None = None     # W, drive power sensor noise
     dropout: float | None = None         # dropout of those three sensors
     drift: float | None = None           # largest relative change of f_n over the horizon
+    drift_direction: str = "down"        # "down" (warm-up softens the springs) | "up" | "either"
     sag: float | None = None             # largest relative change of the force gain
     sag_events: int | None = None        # mid-episode mains sag changes
     load_step: float | None = None       # load riding on the tray, x the bed's mass (kg/kg)
@@ -167,6 +172,9 @@ class ResonantDriveConfig:
             s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
                                    "a finite number >= 0", lambda v: v >= 0))
         table = DIFFICULTY[self.difficulty]
+        s(self, "setpoint_strata", V.integer("task_options['setpoint_strata']",
+                                             self.setpoint_strata, "an integer >= 1",
+                                             lambda v: v >= 1))
         for name in ("sag_events", "load_events"):
             value = table[name] if getattr(self, name) is None else getattr(self, name)
             s(self, name, V.integer(f"task_options[{name!r}]", value, "an integer >= 0",
@@ -174,6 +182,8 @@ class ResonantDriveConfig:
         value = table["load_step"] if self.load_step is None else self.load_step
         s(self, "load_step", V.number("task_options['load_step']", value,
                                       "a finite number >= 0 (x the bed mass)", lambda v: v >= 0))
+        V.choice("task_options['drift_direction']", self.drift_direction,
+                 ("down", "up", "either"))
         for name in ("velocity_delay", "velocity_noise", "phase_noise", "power_noise"):
             value = table[name] if getattr(self, name) is None else getattr(self, name)
             s(self, name, V.number(f"task_options[{name!r}]", value, "a finite number >= 0",
@@ -267,6 +277,8 @@ class ResonantDriveTask:
         on = bool(options.get("disturbances", True))
         # drift d and the gain factors (drawn whatever the switch, so it changes no other draw)
         d = opts.drift * float(rng.uniform(0.5, 1.0)) * (1.0 if rng.random() < 0.5 else -1.0)
+        if opts.drift_direction != "either":     # the sign's draw is kept: no other draw moves
+            d = abs(d) if opts.drift_direction == "up" else -abs(d)
         g0 = 1.0 + opts.sag * float(rng.uniform(-1.0, 1.0))
         self.sags = {}                       # step index -> new gain factor
         span = (0.15 * opts.horizon, 0.9 * opts.horizon)
@@ -278,6 +290,8 @@ class ResonantDriveTask:
         self.load_on = bool(rng.random() < 0.5) and opts.load_events > 0
         self.load_toggles = sorted({int(round(rng.uniform(*span) / dt))
                                     for _ in range(opts.load_events)})
+        if self.schedule == "random" and opts.setpoint_strata > 1:
+            self._stratify(rng, first is None)
         if not on:
             d, g0, self.sags = 0.0, 1.0, {}
             self.load_on, self.load_toggles = False, []
@@ -289,6 +303,28 @@ class ResonantDriveTask:
         self.camera = Sensor(SensorConfig(noise_std=opts.velocity_noise, delay=opts.velocity_delay,
                                           dropout=opts.dropout), dt, rng.spawn(1)[0])
         self.camera_reading, self.camera_valid = self.camera.reset(0.0), True
+
+    def _stratify(self, rng, first_drawn: bool) -> None:
+        """Setpoints in bands: the episode's drawn setpoints (the first unless given, then
+        each change, in time order) take the bands of ``velocity_range`` cut into
+        ``setpoint_strata`` equal parts in a random order repeated; each keeps its uniform
+        draw's position within the range as its position within its band.  Every episode
+        so visits low, middle and high setpoints (less episode-to-episode spread of the
+        returns, docs/tasks.md).  One permutation draw, after the schedule's other draws."""
+        lo, hi = self.opts.velocity_range
+        k = self.opts.setpoint_strata
+        order = rng.permutation(k)
+        width = (hi - lo) / k
+
+        def band(i, v):
+            return lo + (order[i % k] + (v - lo) / (hi - lo)) * width
+
+        i = 0
+        if first_drawn:
+            self.value, i = band(0, self.value), 1
+        for j, step in enumerate(sorted(self._changes)):
+            self._changes[step] = float(band(i + j, self._changes[step]))
+        self.value = float(self.value)
 
     # ---------------------------------------------------------------- hooks
     def start(self, env) -> None:
@@ -390,10 +426,11 @@ ResonantDriveConfig.TASK_CLASS = ResonantDriveTask
 ENV_ID = "VibroResonantDrive-v0"
 METRIC_RECORD = ("conveying_velocity", "setpoint", "electrical_power", "struck",
                  "conveyed_mass_rate", "time")
-# (J_ref, J_random) at medium on test_interp with the load change: 20 episodes (seeds
-# 10000-10019) of benchmarks/tasks_report.py; J_ref agents/resonant_reference.reference()
-# (episode sd 32.2), J_random random_policy(seed=0) (sd 97.2); docs/tasks.md
-REFERENCE = (-141.13, -397.56)
+# (J_ref, J_random) at medium on test_interp, the build with stratified setpoints and a
+# softening drift: 50 episodes (seeds 10000-10049) of benchmarks/tasks_report.py; J_ref
+# agents/resonant_reference.reference() (episode sd 27.3), J_random random_policy(seed=0)
+# (sd 71.1); docs/tasks.md
+REFERENCE = (-171.38, -468.12)
 
 
 def episode_metrics(episode) -> dict:
