@@ -404,7 +404,14 @@ def commit_models(plan: dict, runs: Path, models: Path) -> list[str]:
                 shutil.copy2(src / "model.zip", dst / "model.zip")
                 if (src / "vecnormalize.pkl").exists():
                     shutil.copy2(src / "vecnormalize.pkl", dst / "vecnormalize.pkl")
-                shutil.copy2(best / "train.json", dst / "train.json")
+                rec = json.loads((best / "train.json").read_text())
+                hp = rec.get("hyperparams_file")
+                if hp and Path(hp).is_absolute() and "agents" in Path(hp).parts:
+                    # the record travels with the repository: its path from the checkout root
+                    parts = Path(hp).parts
+                    rec["hyperparams_file"] = str(Path(*parts[len(parts) - 1 - parts[::-1]
+                                                               .index("agents"):]))
+                (dst / "train.json").write_text(json.dumps(rec))
                 done.append(str(dst))
     return done
 
