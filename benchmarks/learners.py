@@ -380,6 +380,15 @@ def plot_curves(plan: dict, runs: Path, path: Path) -> None:
     plt.close(fig)
 
 
+def repo_relative(path: str) -> str:
+    """An absolute ``path`` into a checkout's ``agents/`` folder (the hyperparameter files)
+    from that checkout's root, e.g. ``agents/hyperparams/sac.yml``; other paths as given."""
+    parts = Path(path).parts
+    if not Path(path).is_absolute() or "agents" not in parts:
+        return path
+    return str(Path(*parts[len(parts) - 1 - parts[::-1].index("agents"):]))
+
+
 def commit_models(plan: dict, runs: Path, models: Path) -> list[str]:
     """Copy each (task, difficulty, algo)'s best-validation seed to ``models``."""
     done = []
@@ -405,12 +414,8 @@ def commit_models(plan: dict, runs: Path, models: Path) -> list[str]:
                 if (src / "vecnormalize.pkl").exists():
                     shutil.copy2(src / "vecnormalize.pkl", dst / "vecnormalize.pkl")
                 rec = json.loads((best / "train.json").read_text())
-                hp = rec.get("hyperparams_file")
-                if hp and Path(hp).is_absolute() and "agents" in Path(hp).parts:
-                    # the record travels with the repository: its path from the checkout root
-                    parts = Path(hp).parts
-                    rec["hyperparams_file"] = str(Path(*parts[len(parts) - 1 - parts[::-1]
-                                                               .index("agents"):]))
+                if rec.get("hyperparams_file"):      # the record travels with the repository
+                    rec["hyperparams_file"] = repo_relative(rec["hyperparams_file"])
                 (dst / "train.json").write_text(json.dumps(rec))
                 done.append(str(dst))
     return done

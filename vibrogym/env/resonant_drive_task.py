@@ -321,10 +321,9 @@ class ResonantDriveTask:
 
         i = 0
         if first_drawn:
-            self.value, i = band(0, self.value), 1
+            self.value, i = float(band(0, self.value)), 1
         for j, step in enumerate(sorted(self._changes)):
             self._changes[step] = float(band(i + j, self._changes[step]))
-        self.value = float(self.value)
 
     # ---------------------------------------------------------------- hooks
     def start(self, env) -> None:
