@@ -18,13 +18,18 @@ tasks:
       ppo: {timesteps: 20000, seeds: [0]}
       tqc: {timesteps: 10000, seeds: [0]}
       recurrentppo: {timesteps: 10000, seeds: [0]}
-  # next (not run yet): VibroResonantDrive-v0, the issue-15 task with room above the reference
-  # VibroResonantDrive-v0:
-  #   difficulties: [medium]
-  #   constants: [[-0.4, 0.0], [-0.2, 0.0], [0.0, 0.0]]   # duty 0.3 / 0.4 / 0.5 at 100 Hz
-  #   learners:
-  #     sac: {timesteps: 10000, seeds: [0]}
-  #     ppo: {timesteps: 10000, seeds: [0]}
+  # second run (2026-12-17): the resonant drive, the issue-15 task that passes its gates;
+  # 60,432 env steps, 4311 s of training.  SAC and PPO of the committed rows trained on the
+  # build before that day's schedule/drift change, TQC and RecurrentPPO on the shipped one
+  # (docs/benchmark.md); a fresh run trains all four on the shipped build
+  VibroResonantDrive-v0:
+    difficulties: [medium]
+    constants: [[-0.2, 0.0], [0.0, 0.0], [0.2, 0.0]]   # duty 0.4 / 0.5 / 0.6, mid frequency (0.0 the best of the 12 gate constants)
+    learners:
+      sac: {timesteps: 10000, seeds: [0, 1, 2]}
+      ppo: {timesteps: 10000, seeds: [0]}
+      tqc: {timesteps: 10000, seeds: [0]}
+      recurrentppo: {timesteps: 10000, seeds: [0]}
 quick:
   tasks: [VibroConveyor-v0]
   episodes: 1
