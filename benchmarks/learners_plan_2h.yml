@@ -24,7 +24,7 @@ tasks:
   # (docs/benchmark.md); a fresh run trains all four on the shipped build
   VibroResonantDrive-v0:
     difficulties: [medium]
-    constants: [[-0.2, 0.0], [0.0, 0.0], [0.2, 0.0]]   # duty 0.4 / 0.5 / 0.6, mid frequency (0.0 the best of the 12 gate constants)
+    constants: [[-0.2, 0.0], [0.0, 0.0], [0.2, 0.0]]   # duty 0.4 / 0.5 / 0.6 at 100 Hz (the gates' best of 12 is [0.0, -0.2]: 96 Hz)
     learners:
       sac: {timesteps: 10000, seeds: [0, 1, 2]}
       ppo: {timesteps: 10000, seeds: [0]}
