@@ -73,7 +73,8 @@ ROW_KEYS = ("task", "difficulty", "plant_split", "controller", "score_iqm", "ci_
 # ------------------------------------------------------------------ plan
 def load_plan(path, quick: bool) -> dict:
     """The plan file (YAML): ``episodes``, ``splits``, ``tasks: {env_id: {difficulties,
-    env_kwargs, constants, learners: {algo: {timesteps, seeds, ...train flags}}}}``;
+    env_kwargs, constants, learners: {name: {timesteps, seeds, [algo], [hp], ...train
+    flags}}}}`` (``algo`` defaults to the name; see :func:`learner_algo`);
     ``--quick`` applies its ``quick`` section (tiny budgets and scenes)."""
     import yaml
     plan = yaml.safe_load(Path(path).read_text())
@@ -158,19 +159,28 @@ def train_jobs(plan: dict, runs: Path) -> list:
     jobs = []
     for task, spec in plan["tasks"].items():
         for diff in spec.get("difficulties", [None]):
-            for algo, lp in spec["learners"].items():
-                flags = {k: v for k, v in lp.items() if k not in ("timesteps", "seeds")}
+            for name, lp in spec["learners"].items():
+                flags = {k: v for k, v in lp.items() if k not in ("timesteps", "seeds", "algo")}
                 hp = flags.pop("hp", {})
                 for seed in lp["seeds"]:
-                    out = runs / task / str(diff) / algo / f"seed_{seed}"
+                    out = runs / task / str(diff) / name / f"seed_{seed}"
                     steps = int(lp["timesteps"])
+                    kwargs = dict(checkpoint_every=max(1, steps // 10),
+                                  eval_every=max(1, steps // 10),
+                                  eval_episodes=int(plan.get("validation_episodes", 2)))
+                    kwargs.update(flags)            # the entry's own train flags win
                     jobs.append(TrainArgs(
-                        algo=algo, env_id=task, difficulty=diff or "", plant_split="train",
-                        timesteps=steps, seed=int(seed), out=str(out),
-                        env_kwargs=dict(spec.get("env_kwargs") or {}),
-                        checkpoint_every=max(1, steps // 10), eval_every=max(1, steps // 10),
-                        eval_episodes=int(plan.get("validation_episodes", 2)), hp=hp, **flags))
+                        algo=learner_algo(name, lp), env_id=task, difficulty=diff or "",
+                        plant_split="train", timesteps=steps, seed=int(seed), out=str(out),
+                        env_kwargs=dict(spec.get("env_kwargs") or {}), hp=hp, **kwargs))
     return jobs
+
+
+def learner_algo(name: str, entry: dict) -> str:
+    """The algorithm of a plan's learner entry: its ``algo`` field, else its name (a plan
+    can hold one algorithm twice under two names, e.g. ``sac`` and ``sac_utd1`` with other
+    hyperparameters; runs, rows and models are keyed by the name)."""
+    return str(entry.get("algo", name))
 
 
 def run_jobs(fn, jobs: list, workers: int, address: str) -> list:
@@ -321,7 +331,7 @@ def build_rows(plan: dict, evals: list[dict], runs: Path) -> list[dict]:
                 row["env_steps"] = int(max(r["env_steps"] for r in recs))
                 row["wall_s"] = float(sum(r["wall_s"] for r in recs))
                 row["seed_list"] = [r["seed"] for r in recs]
-                row["algo"] = name
+                row["algo"] = recs[0]["algo"]
             rows.append({k: row[k] for k in ROW_KEYS} | {k: v for k, v in row.items()
                                                            if k not in ROW_KEYS})
     return rows

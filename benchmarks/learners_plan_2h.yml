@@ -30,6 +30,11 @@ tasks:
       ppo: {timesteps: 10000, seeds: [0]}
       tqc: {timesteps: 10000, seeds: [0]}
       recurrentppo: {timesteps: 10000, seeds: [0]}
+      # third run (2026-12-17): SAC at 4x the env steps and update-to-data 1 (8 gradient
+      # steps per 8 transitions instead of 2: ~22 ms each on this VM against ~60 ms of
+      # simulation per transition), 3 validation episodes per curve point
+      sac_utd1: {algo: sac, timesteps: 40000, seeds: [0, 1], eval_episodes: 3,
+                 eval_every: 4000, hp: {gradient_steps: 8}}
 quick:
   tasks: [VibroConveyor-v0]
   episodes: 1

@@ -3,6 +3,8 @@
     python benchmarks/scene_fidelity.py                          # feed_rate scene, 3 drives x 3 seeds
     python benchmarks/scene_fidelity.py --scene doser --seeds 2
     python benchmarks/scene_fidelity.py --amplitudes 5e-5 1e-4 2e-4 --markdown docs/speed_accuracy.md
+    python benchmarks/scene_fidelity.py --amplitudes 5e-5 1.5e-4 3e-4 --frequencies 40 80 120 \
+        --flat-ratios 0.72 0.9 --block box          # the task envs' action box x the split shapes
 
 Issue 13 asks for the default preset's worst cell on every scene an env ships with.  The
 operating-box study (``benchmarks/box_frontier.py``) covers the periodic bed; the
@@ -16,7 +18,12 @@ the error is Q_fast / Q_paper - 1 with the combined standard error of the two me
 seeds (each seed's Q is the mean over its windows), and a cell is flagged like the box
 study's: |error| - 2 se > 5 %.
 
-Resumable: every (scene, fidelity, drive, seed) run is one JSON line in ``--data``
+``--frequencies``, ``--angles`` and ``--flat-ratios`` span a box (every combination with
+``--amplitudes``); the task envs act on a = 0.02-0.3 mm x f = 40-120 Hz at beta = 30 deg and
+their plant splits draw p = 0.72 ... 0.9 (``vibrogym.env.plant_split``), so that box is the
+one their default must be right on.  ``--block`` names the docs block (default: one per scene).
+
+Resumable: every (scene, shape, fidelity, drive, seed) run is one JSON line in ``--data``
 (``benchmarks/data/scene_fidelity.jsonl``); a rerun skips what is there.  The summary
 table goes to the ``scene-fidelity-<scene>`` block of ``--markdown`` when given.
 """
@@ -44,32 +51,45 @@ BLOCK = "scene-fidelity"
 
 
 def run_one(scene_name: str, fidelity: str, drive, seed: int, transient: float,
-            duration: float, windows: int) -> dict:
-    scene = load_fidelity(fidelity).apply(vg.load_scene(scene_name))
+            duration: float, windows: int, flat_ratio: float | None = None) -> dict:
+    scene = vg.load_scene(scene_name)
+    if flat_ratio is not None:
+        scene = scene.replace(flat_ratio=flat_ratio)
+    scene = load_fidelity(fidelity).apply(scene)
     t0 = time.perf_counter()
     sim = vg.Simulation(scene, seed=seed)
     sim.set_drive(*drive)
     res = measure_choke_flow(sim, transient=transient, duration=duration, n_windows=windows,
                              sub_windows=2)
-    return {"scene": scene_name, "fidelity": fidelity, "drive": list(drive), "seed": seed,
-            "transient": transient, "duration": duration, "windows": windows,
+    return {"scene": scene_name, "flat_ratio": scene.flat_ratio, "fidelity": fidelity,
+            "drive": list(drive), "seed": seed, "transient": transient, "duration": duration, "windows": windows,
             "flow_kg_s": res["flow_kg_s"], "flow_stderr": res["flow_stderr"],
             "conveying_velocity": res["conveying_velocity"], "dt": sim.dt,
             "wall_s": time.perf_counter() - t0}
 
 
+NOMINAL_FLAT_RATIO = 0.81    # the hopper scenes' shape (feeder.toml); rows before shapes were
+                             # swept carry no "flat_ratio" and are at it
+
+
+def shape_of(row) -> float:
+    return float(row.get("flat_ratio", NOMINAL_FLAT_RATIO))
+
+
 def key(row) -> tuple:
-    return (row["scene"], row["fidelity"], tuple(row["drive"]), row["seed"], row["transient"],
-            row["duration"], row["windows"])
+    return (row["scene"], shape_of(row), row["fidelity"], tuple(row["drive"]), row["seed"],
+            row["transient"], row["duration"], row["windows"])
 
 
-def summarise(rows: list, scene: str, drives, seeds) -> list[dict]:
+def summarise(rows: list, scene: str, drives, seeds, flat_ratio: float = NOMINAL_FLAT_RATIO
+              ) -> list[dict]:
     out = []
     for drive in drives:
         q = {}
         wall = {}
         for fid in ("fast", "paper"):
             rs = [r for r in rows if r["scene"] == scene and r["fidelity"] == fid
+                  and shape_of(r) == flat_ratio
                   and tuple(r["drive"]) == tuple(drive) and r["seed"] in seeds]
             q[fid] = np.array([r["flow_kg_s"] for r in rs])
             wall[fid] = float(np.mean([r["wall_s"] for r in rs])) if rs else float("nan")
@@ -78,29 +98,44 @@ def summarise(rows: list, scene: str, drives, seeds) -> list[dict]:
         mf, mp = q["fast"].mean(), q["paper"].mean()
         sf = q["fast"].std(ddof=1) / np.sqrt(q["fast"].size)
         sp = q["paper"].std(ddof=1) / np.sqrt(q["paper"].size)
-        err = mf / mp - 1.0
-        se = abs(mf / mp) * np.sqrt((sf / mf) ** 2 + (sp / mp) ** 2)
-        out.append({"drive": list(drive), "seeds": int(min(q["fast"].size, q["paper"].size)),
+        if mp <= 0.0 or mf <= 0.0:          # no flow at one fidelity: only the absolute rule
+            err, se = (0.0 if mp == mf else float("inf")), float("nan")
+        else:
+            err = mf / mp - 1.0
+            se = abs(mf / mp) * np.sqrt((sf / mf) ** 2 + (sp / mp) ** 2)
+        out.append({"drive": list(drive), "flat_ratio": flat_ratio, "seeds": int(min(q["fast"].size, q["paper"].size)),
                     "flow_paper_g_s": 1e3 * mp, "flow_fast_g_s": 1e3 * mf,
                     "error": float(err), "stderr": float(se),
-                    "flagged": bool(abs(err) - 2 * se > 0.05),
+                    "flagged": flagged(err, se, mp, mf),
                     "speedup": wall["paper"] / wall["fast"]})
     return out
 
 
+def flagged(err: float, se: float, q_paper: float, q_fast: float) -> bool:
+    """The box study's rule: |error| beyond 5 % by more than two standard errors; below
+    5 g/s (a trickle, where a relative error means little) the rule is absolute: more than
+    0.5 g/s apart."""
+    if q_paper < 5e-3:
+        return bool(abs(q_fast - q_paper) > 5e-4)
+    return bool(abs(err) - 2 * se > 0.05)
+
+
 def markdown(scene: str, cells: list, cmd: str) -> str:
-    rows = ["| scene | a (mm) | f (Hz) | beta (deg) | seeds | Q paper (g/s) | Q fast (g/s) | "
-            "error | flagged | speed-up |", "|" + "---|" * 10]
+    rows = ["| scene | p | a (mm) | f (Hz) | beta (deg) | seeds | Q paper (g/s) | Q fast (g/s) | "
+            "error | flagged | speed-up |", "|" + "---|" * 11]
     for c in cells:
         a, f, b = c["drive"]
-        rows.append(f"| `{scene}` | {1e3 * a:.3g} | {f:g} | {b:g} | {c['seeds']} | "
+        rows.append(f"| `{scene}` | {c['flat_ratio']:g} | {1e3 * a:.3g} | {f:g} | {b:g} | "
+                    f"{c['seeds']} | "
                     f"{c['flow_paper_g_s']:.1f} | {c['flow_fast_g_s']:.1f} | "
                     f"{100 * c['error']:+.1f} +- {100 * c['stderr']:.1f} % | "
                     f"{'**yes**' if c['flagged'] else 'no'} | {c['speedup']:.1f}x |")
-    worst = max(cells, key=lambda c: abs(c["error"])) if cells else None
+    relative = [c for c in cells if c["flow_paper_g_s"] >= 5.0]   # where the 5 % rule applies
+    worst = max(relative, key=lambda c: abs(c["error"])) if relative else None
     tail = "" if worst is None else (
         f"\n\nWorst cell of `fast` on `{scene}`: {100 * worst['error']:+.1f} +- "
-        f"{100 * worst['stderr']:.1f} % at a = {1e3 * worst['drive'][0]:.3g} mm; "
+        f"{100 * worst['stderr']:.1f} % at p = {worst['flat_ratio']:g}, a = "
+        f"{1e3 * worst['drive'][0]:.3g} mm, f = {worst['drive'][1]:g} Hz; "
         f"{sum(c['flagged'] for c in cells)} of {len(cells)} cells flagged.")
     return "\n".join(rows) + tail + f"\n\n`{cmd}` ({time.strftime('%Y-%m-%d')})."
 
@@ -109,8 +144,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="feed_rate")
     ap.add_argument("--amplitudes", type=float, nargs="+", default=[5e-5, 1e-4, 2e-4])
-    ap.add_argument("--frequency", type=float, default=100.0)
-    ap.add_argument("--angle", type=float, default=30.0)
+    ap.add_argument("--frequencies", type=float, nargs="+", default=[100.0])
+    ap.add_argument("--angles", type=float, nargs="+", default=[30.0])
+    ap.add_argument("--flat-ratios", type=float, nargs="+", default=[NOMINAL_FLAT_RATIO])
+    ap.add_argument("--block", default=None, help="docs block suffix (default: the scene)")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--transient", type=float, default=2.0)
     ap.add_argument("--duration", type=float, default=4.0)
@@ -123,29 +160,31 @@ def main(argv=None) -> int:
     rows = [json.loads(line) for line in data.read_text().splitlines() if line.strip()] \
         if data.exists() else []
     done = {key(r) for r in rows}
-    drives = [(a, args.frequency, args.angle) for a in args.amplitudes]
+    drives = [(a, f, b) for b in args.angles for f in args.frequencies for a in args.amplitudes]
     seeds = list(range(args.seeds))
-    for drive in drives:
-        for seed in seeds:
-            for fid in ("fast", "paper"):
-                probe = {"scene": args.scene, "fidelity": fid, "drive": list(drive), "seed": seed,
-                         "transient": args.transient, "duration": args.duration,
-                         "windows": args.windows}
-                if key(probe) in done:
-                    continue
-                row = run_one(args.scene, fid, drive, seed, args.transient, args.duration,
-                              args.windows)
-                rows.append(row)
-                with open(data, "a") as fh:
-                    fh.write(json.dumps(row) + "\n")
-                print(f"{args.scene} {fid} a={drive[0]:.2g} seed {seed}: "
-                      f"Q = {1e3 * row['flow_kg_s']:.1f} g/s ({row['wall_s']:.0f} s)", flush=True)
-    cells = summarise(rows, args.scene, drives, seeds)
+    for p in args.flat_ratios:
+        for drive in drives:
+            for seed in seeds:
+                for fid in ("fast", "paper"):
+                    probe = {"scene": args.scene, "flat_ratio": p, "fidelity": fid,
+                             "drive": list(drive), "seed": seed, "transient": args.transient,
+                             "duration": args.duration, "windows": args.windows}
+                    if key(probe) in done:
+                        continue
+                    row = run_one(args.scene, fid, drive, seed, args.transient, args.duration,
+                                  args.windows, flat_ratio=p)
+                    rows.append(row)
+                    with open(data, "a") as fh:
+                        fh.write(json.dumps(row) + "\n")
+                    print(f"{args.scene} p={p:g} {fid} a={drive[0]:.2g} f={drive[1]:g} "
+                          f"beta={drive[2]:g} seed {seed}: Q = {1e3 * row['flow_kg_s']:.1f} g/s "
+                          f"({row['wall_s']:.0f} s)", flush=True)
+    cells = [c for p in args.flat_ratios for c in summarise(rows, args.scene, drives, seeds, p)]
     text = markdown(args.scene, cells, "python benchmarks/scene_fidelity.py "
                     + " ".join(argv if argv is not None else sys.argv[1:]))
     print(text)
     if args.markdown:
-        replace_block(args.markdown, f"{BLOCK}-{args.scene}", text)
+        replace_block(args.markdown, f"{BLOCK}-{args.block or args.scene}", text)
     return 0
 
 

@@ -34,3 +34,26 @@ def test_error_stderr_and_flag_against_hand_computed_values():
 
 def test_a_cell_needs_two_seeds_of_each_fidelity():
     assert SF.summarise(_rows([0.1], [0.1, 0.1]), "s", [(1e-4, 100.0, 30.0)], [0, 1]) == []
+
+
+def test_shapes_are_summarised_apart_and_old_rows_are_the_nominal_shape():
+    """Rows carry their flat ratio (rows written before shapes were swept have none and are
+    at the scenes' p = 0.81): a cell only pools rows of one shape."""
+    rows = _rows([0.088, 0.090, 0.089], [0.100, 0.102, 0.098])          # no flat_ratio: 0.81
+    other = [dict(r, flat_ratio=0.72, flow_kg_s=0.1) for r in rows]
+    (nominal,) = SF.summarise(rows + other, "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
+    (p072,) = SF.summarise(rows + other, "s", [(1e-4, 100.0, 30.0)], [0, 1, 2], flat_ratio=0.72)
+    assert nominal["flat_ratio"] == 0.81 and nominal["flagged"] is True
+    assert p072["error"] == pytest.approx(0.0) and p072["flagged"] is False
+
+
+def test_a_trickle_is_judged_by_its_absolute_difference():
+    """Below 5 g/s the rule is 0.5 g/s apart, not 5 %: 2.0 vs 2.4 g/s (+20 %) passes,
+    2.0 vs 2.6 g/s fails, and no flow at either fidelity is no error."""
+    paper = [0.0020, 0.0021, 0.0019]
+    (near,) = SF.summarise(_rows([0.0024] * 3, paper), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
+    (far,) = SF.summarise(_rows([0.0026] * 3, paper), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
+    (none,) = SF.summarise(_rows([0.0] * 3, [0.0] * 3), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
+    assert near["error"] == pytest.approx(0.2) and near["flagged"] is False
+    assert far["flagged"] is True
+    assert none["error"] == 0.0 and none["flagged"] is False

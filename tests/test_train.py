@@ -196,6 +196,24 @@ def test_learners_benchmark_quick(tmp_path):
     assert [r["score_iqm"] for r in again["rows"]] == [r["score_iqm"] for r in data["rows"]]
 
 
+def test_a_named_learner_entry_trains_its_algo_with_its_own_flags(tmp_path):
+    """A plan can hold one algorithm twice: ``sac_utd1: {algo: sac, ...}`` trains SAC into
+    its own run folder, and the entry's train flags win over the plan-wide defaults."""
+    pytest.importorskip("stable_baselines3")
+    from benchmarks import learners as L
+    plan = {"validation_episodes": 1, "tasks": {"VibroConveyor-v0": {"learners": {
+        "sac": {"timesteps": 100, "seeds": [0]},
+        "sac_utd1": {"algo": "sac", "timesteps": 400, "seeds": [0, 1], "eval_episodes": 3,
+                     "eval_every": 200, "hp": {"gradient_steps": 8}}}}}}
+    jobs = L.train_jobs(plan, tmp_path)
+    assert [(j.algo, Path(j.out).parts[-2:]) for j in jobs] == [
+        ("sac", ("sac", "seed_0")), ("sac", ("sac_utd1", "seed_0")), ("sac", ("sac_utd1", "seed_1"))]
+    plain, named = jobs[0], jobs[1]
+    assert (plain.eval_episodes, plain.eval_every, plain.hp) == (1, 10, {})
+    assert (named.eval_episodes, named.eval_every, named.hp) == (3, 200, {"gradient_steps": 8})
+    assert L.learner_algo("tqc", {}) == "tqc"
+
+
 def test_seeds_on_the_dask_engine(tmp_path):
     """--seeds 0,1 --workers 2: two jobs on a local Dask cluster (workers import agents/)."""
     pytest.importorskip("stable_baselines3")
