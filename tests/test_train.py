@@ -1,5 +1,6 @@
-"""agents/train.py (every algo, flags, rl-zoo3 files, resume), the learners' statistics and
-drive-quality helpers, and benchmarks/learners.py --quick: seconds-long runs on a tiny scene."""
+"""agents/train.py (every algo, flags, rl-zoo3 files, resume; every algo on every task), the
+learners' statistics and drive-quality helpers, and benchmarks/learners.py --quick:
+seconds-long runs on tiny scenes."""
 import json
 import sys
 from pathlib import Path
@@ -132,6 +133,36 @@ def test_each_algo_trains_and_evaluates(tmp_path, algo):
         assert res.lengths == (5,) and np.isfinite(res.mean_return)
         assert 0.0 <= res.at_bounds <= 1.0 and res.action_tv >= 0.0
     assert record["seed"] == 0
+
+
+ISSUE15_TASKS = ["VibroFeedRate-v0", "VibroDosing-v0", "VibroResonantDrive-v0", "VibroSurge-v0"]
+
+
+@pytest.mark.parametrize("task", ISSUE15_TASKS)
+def test_every_algo_trains_and_evaluates_on_each_task(tmp_path, task):
+    """Issue 16's smoke: each algorithm trains for a few env steps on each issue-15 task
+    (its tiny version, ``agents.task_controllers.smoke_kwargs``: soft contacts, five-step
+    episodes) on the train split at medium, and its saved best model is evaluated on
+    test_interp through ``vibrogym.benchmark.evaluate``."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("sb3_contrib")
+    from agents.learned import load_learner
+    from agents.task_controllers import smoke_kwargs
+    from agents.train import TrainArgs, train
+    from vibrogym.benchmark import evaluate
+    tiny = smoke_kwargs(task)
+    for algo in ("ppo", "sac", "tqc", "recurrentppo"):
+        rec = train(TrainArgs(algo=algo, env_id=task, difficulty="medium", timesteps=16,
+                              num_envs=2, env_kwargs=dict(tiny), out=str(tmp_path / algo),
+                              eval_episodes=1, hp=dict(FAST[algo], **(
+                                  {"n_steps": 8, "batch_size": 8} if "ppo" in algo else {}))))
+        assert rec["done"] and rec["env_steps"] >= 16 and rec["env_id"] == task, algo
+        assert rec["difficulty"] == "medium" and rec["plant_split"] == "train"
+        policy, _ = load_learner(tmp_path / algo / "best")
+        res = evaluate(task, policy, difficulty="medium", plant_split="test_interp",
+                       episodes=1, env_kwargs=dict(tiny))
+        assert res.lengths[0] >= 1 and np.isfinite(res.mean_return), algo
+        assert 0.0 <= res.at_bounds <= 1.0 and res.action_tv >= 0.0
 
 
 def test_checkpoint_resume_and_finished_runs(tmp_path):
