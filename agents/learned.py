@@ -10,7 +10,8 @@ This module owns what a trained model directory is and how it drives an env:
   does, the LSTM state of a recurrent policy carried across steps and reset with the
   episode; deterministic actions.
 * :func:`load_learner` -- a model directory (``model.zip``, optional ``vecnormalize.pkl``,
-  ``train.json``) as ``(LearnedPolicy, record)``; raises :class:`LearnerError` (a
+  ``train.json``) as ``(LearnedPolicy, record)`` (a residual model's -- ``train.json``
+  names its ``residual`` base -- as ``(agents.residual.ResidualController, record)``); raises :class:`LearnerError` (a
   ``ValueError``, one line) when something is missing or unreadable.
 
 A model directory is what ``agents/train.py`` writes (``OUT/`` for the final model,
@@ -106,4 +107,9 @@ def load_learner(model_dir) -> tuple[LearnedPolicy, dict]:
                                f"{_one_line(exc)}") from None
     policy = LearnedPolicy(model, norm, frame_stack=max(1, int(record.get("frame_stack", 1))),
                            recurrent=record["algo"] == "recurrentppo")
+    if record.get("residual"):       # a residual model drives on top of a fresh base controller
+        from agents.residual import ResidualController, base_controller
+        base = base_controller(record["env_id"], record["residual"], record.get("difficulty"),
+                               record.get("plant_split"))
+        return ResidualController(policy, base, float(record["residual_scale"])), record
     return policy, record

@@ -43,6 +43,11 @@ This module owns the training protocol of issue 16:
   files), ``train.json`` (the record: algo, env id, difficulty, plant split, env kwargs,
   seed, the resolved hyperparameters, env steps, wall time, learning curve, resumes,
   library versions); load any of them with :func:`agents.learned.load_learner`.
+* **Residual learners**: ``--residual reference`` trains a correction on top of the task's
+  reference controller (``agents/residual.py``): the drive is clip(a_ref + scale a), scale
+  = ``--residual-scale``, the observation has a_ref appended; the training envs are then
+  single envs in SB3's ``DummyVecEnv`` (each with its own reference), and the saved model
+  loads as the composed controller.
 * **Scale-out**: ``--seeds`` (``0,1,2`` or ``0:4``) trains one job per seed into
   ``OUT/seed_<k>`` on the Dask engine (:mod:`vibrogym.studies.engine`): ``--workers N``
   single-thread local processes (default all cores, 0 = one after the other in this
@@ -99,6 +104,9 @@ class TrainArgs:
     address: str = ""                       # --seeds: a Dask scheduler (tcp://host:port)
     num_envs: int = 0                       # 0 = the YAML's n_envs (else 8)
     frame_stack: int = 0                    # 0 = the YAML's frame_stack (else 1 = none)
+    residual: str = ""                      # "" | "reference": learn a correction on top of
+                                            # the task's reference (agents/residual.py)
+    residual_scale: float = 0.25            # the residual's authority (fraction of the range)
     policy: str = ""                        # "" = the YAML's (else the algo's default)
     normalize: str = ""                     # JSON: true / false / VecNormalize kwargs; "" = YAML's
     hyperparams: str = ""                   # "" = agents/hyperparams/<algo>.yml
@@ -266,17 +274,42 @@ def resolve(args: TrainArgs) -> dict:
 
 # -------------------------------------------------------------------- env
 def _make_venv(args: TrainArgs, cfg: dict, monitor: Path):
+    """The training envs: the native vector env, or with ``--residual`` one
+    :class:`agents.residual.ResidualEnv` per env in SB3's ``DummyVecEnv`` (each around a
+    single env with its own base controller)."""
     import gymnasium as gym
-    from stable_baselines3.common.vec_env import VecMonitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
-    import vibrogym  # noqa: F401
+    import vibrogym  # noqa: F401  (registers the ids)
     from vibrogym.env.sb3_adapter import SB3VecEnv
     tasks = {"plant_split": cfg["plant_split"]}
     if cfg["difficulty"]:
         tasks["difficulty"] = cfg["difficulty"]
-    vec = gym.make_vec(f"vibrogym:{args.env_id.split(':')[-1]}", num_envs=cfg["num_envs"],
-                       autoreset_mode="same_step", **cfg["env_kwargs"], **tasks)
+    env_id = f"vibrogym:{args.env_id.split(':')[-1]}"
+    if args.residual:
+        from agents.residual import ResidualEnv, base_controller
+
+        def one():
+            base = base_controller(args.env_id, args.residual, cfg["difficulty"],
+                                   cfg["plant_split"])
+            return ResidualEnv(gym.make(env_id, **cfg["env_kwargs"], **tasks), base,
+                               args.residual_scale)
+        return VecMonitor(DummyVecEnv([one] * cfg["num_envs"]), filename=str(monitor))
+    vec = gym.make_vec(env_id, num_envs=cfg["num_envs"], autoreset_mode="same_step",
+                       **cfg["env_kwargs"], **tasks)
     return VecMonitor(SB3VecEnv(vec), filename=str(monitor))
+
+
+def _validation_policy(args: TrainArgs, cfg: dict, model, norm):
+    """The model as the Controller its validation episodes run (residual: on a fresh base)."""
+    policy = LearnedPolicy(model, _frozen_copy(norm), cfg["frame_stack"],
+                           recurrent=args.algo == "recurrentppo")
+    if not args.residual:
+        return policy
+    from agents.residual import ResidualController, base_controller
+    return ResidualController(policy, base_controller(args.env_id, args.residual,
+                                                      cfg["difficulty"], cfg["plant_split"]),
+                              args.residual_scale)
 
 
 def _wrap(venv, cfg: dict, norm_path: Path | None = None):
@@ -335,8 +368,7 @@ def _curve_callback(args: TrainArgs, cfg: dict, out: Path, state: dict, norm):
             if state["curve"] and state["curve"][-1]["env_steps"] == steps:
                 return
             t = time.perf_counter()
-            policy = LearnedPolicy(self.model, _frozen_copy(norm), cfg["frame_stack"],
-                                   recurrent=args.algo == "recurrentppo")
+            policy = _validation_policy(args, cfg, self.model, norm)
             res = evaluate(args.env_id, policy, difficulty=cfg["difficulty"],
                            plant_split=cfg["plant_split"], episodes=args.eval_episodes,
                            seed=VALIDATION_SEED, env_kwargs=cfg["env_kwargs"] or None)
@@ -457,6 +489,8 @@ def train(args: TrainArgs) -> dict:
               "difficulty": cfg["difficulty"], "plant_split": cfg["plant_split"],
               "env_kwargs": cfg["env_kwargs"], "seed": args.seed, "policy": cfg["policy"],
               "num_envs": cfg["num_envs"], "frame_stack": cfg["frame_stack"],
+              "residual": args.residual or None,
+              "residual_scale": args.residual_scale if args.residual else None,
               "normalize": cfg["normalize"], "hyperparams": cfg["hyperparams"],
               "hyperparams_file": cfg["hyperparams_file"], "timesteps": cfg["timesteps"],
               "env_steps": int(model.num_timesteps), "wall_s": wall,

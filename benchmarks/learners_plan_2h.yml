@@ -35,6 +35,11 @@ tasks:
       # simulation per transition), 3 validation episodes per curve point
       sac_utd1: {algo: sac, timesteps: 40000, seeds: [0, 1], eval_episodes: 3,
                  eval_every: 4000, hp: {gradient_steps: 8}}
+      # residual SAC (agents/residual.py): a correction of authority 0.25 on top of the
+      # reference cascade, 8 single envs in DummyVecEnv, update-to-data 1
+      sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
+                     seeds: [0], eval_episodes: 3, eval_every: 2000,
+                     hp: {gradient_steps: 8, learning_starts: 1000}}
 quick:
   tasks: [VibroConveyor-v0]
   episodes: 1

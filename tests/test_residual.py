@@ -1,0 +1,88 @@
+"""agents/residual.py: a residual learner on top of the reference, in training and evaluation."""
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from agents.residual import ResidualController, ResidualEnv, base_controller  # noqa: E402
+from vibrogym.control import CallablePolicy, run_episode  # noqa: E402
+
+TINY = {"n_particles": 8, "stiffness_scale": 100.0, "control_interval": 0.02,
+        "max_episode_steps": 6}
+TASK = "VibroConveyor-v0"
+
+
+def _env():
+    return gym.make(f"vibrogym:{TASK}", **TINY)
+
+
+def test_a_zero_residual_is_the_reference_step_for_step():
+    """With a_res = 0 the residual env applies the reference's own actions: the same
+    rewards as the reference alone on the same seed, and the observation ends with them."""
+    ref = run_episode(_env(), base_controller(TASK, "reference"), seed=3)
+    env = ResidualEnv(_env(), base_controller(TASK, "reference"), scale=0.3)
+    obs, _ = env.reset(seed=3)
+    assert env.observation_space.shape == (env.env.observation_space.shape[0] + 2,)
+    assert env.observation_space.contains(obs)
+    rewards, applied = [], []
+    for k in range(ref.steps):
+        assert np.allclose(obs[-2:], ref.actions[k], atol=1e-7)     # a_ref is observed
+        obs, r, term, trunc, info = env.step(np.zeros(2, np.float32))
+        rewards.append(r)
+        applied.append(info["applied_action"])
+    assert np.array_equal(np.array(rewards), ref.rewards)
+    assert np.allclose(np.array(applied), ref.actions, atol=1e-7)
+
+
+def test_the_residual_is_scaled_and_clipped_to_the_action_box():
+    env = ResidualEnv(_env(), base_controller(TASK, "reference"), scale=0.5)
+    env.reset(seed=0)
+    base = env.base_action.copy()
+    _, _, _, _, info = env.step(np.array([1.0, -1.0], np.float32))
+    assert np.allclose(info["applied_action"], np.clip(base + [0.5, -0.5], -1, 1), atol=1e-7)
+
+
+def test_the_evaluation_controller_composes_like_the_training_env():
+    """ResidualController(policy, reference) drives the plain env exactly as ResidualEnv
+    with the same policy does (same base action sequence, same applied actions)."""
+    def policy_fn(o):
+        return np.array([np.tanh(o[-2]), -0.5], np.float32)      # depends on a_ref
+    ctrl = ResidualController(CallablePolicy(policy_fn), base_controller(TASK, "reference"),
+                              scale=0.2)
+    ep = run_episode(_env(), ctrl, seed=5)
+    env = ResidualEnv(_env(), base_controller(TASK, "reference"), scale=0.2)
+    obs, _ = env.reset(seed=5)
+    rewards = []
+    for _ in range(ep.steps):
+        obs, r, *_ = env.step(policy_fn(obs))
+        rewards.append(r)
+    assert np.array_equal(np.array(rewards), ep.rewards)
+
+
+def test_bad_bases_and_scales_are_refused():
+    with pytest.raises(ValueError, match="residual = 'oracle'"):
+        base_controller(TASK, "oracle")
+    with pytest.raises(ValueError, match="residual_scale = 0"):
+        ResidualEnv(_env(), base_controller(TASK, "reference"), scale=0)
+
+
+def test_residual_sac_trains_saves_and_loads_as_the_composed_controller(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from agents.learned import load_learner
+    from agents.train import TrainArgs, train
+    from vibrogym.benchmark import evaluate
+    rec = train(TrainArgs(algo="sac", env_id=TASK, timesteps=24, num_envs=2,
+                          env_kwargs=dict(TINY), out=str(tmp_path / "r"), eval_episodes=1,
+                          residual="reference", residual_scale=0.3,
+                          hp={"learning_starts": 8, "batch_size": 8}))
+    assert rec["residual"] == "reference" and rec["residual_scale"] == 0.3
+    policy, record = load_learner(tmp_path / "r" / "best")
+    assert isinstance(policy, ResidualController) and record["residual"] == "reference"
+    res = evaluate(TASK, policy, plant_split="test_interp", episodes=1, env_kwargs=TINY)
+    assert res.lengths == (6,) and np.isfinite(res.mean_return)
