@@ -5,6 +5,7 @@
     python benchmarks/learners.py --quick --runs /tmp/lq --docs /tmp/lq   # smoke run (minutes)
     NUMBA_NUM_THREADS=1 python benchmarks/learners.py cost --timesteps 2048 --docs docs
                                                         # env-steps/s per algo (compute plan)
+    python benchmarks/learners.py report                # no training: the finished runs' rows
 
 One resumable command: every training job (task, difficulty, algo, seed) is
 ``agents/train.py``'s :func:`agents.train.train` into
@@ -272,6 +273,14 @@ def eval_jobs(plan: dict, runs: Path) -> list[EvalJob]:
 
 
 # ---------------------------------------------------------------- report
+def finished(model_dir: Path) -> bool:
+    """Whether the training run of a learner's model directory (``seed_<k>`` or its
+    ``best/``) has finished: its ``train.json`` says ``done``."""
+    run = model_dir.parent if model_dir.name == "best" else model_dir
+    rec = run / "train.json"
+    return rec.exists() and bool(json.loads(rec.read_text()).get("done"))
+
+
 def _reference_pair(evals: list[dict]) -> tuple[tuple | None, str]:
     reg = next((e["registered_reference"] for e in evals if e["registered_reference"]), None)
     if reg is not None:
@@ -473,7 +482,9 @@ def cost_markdown(rows: list[dict]) -> str:
 # ------------------------------------------------------------------- main
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("command", nargs="?", default="run", choices=("run", "cost"))
+    ap.add_argument("command", nargs="?", default="run", choices=("run", "report", "cost"),
+                    help="run: train what is missing, evaluate, write; report: no training, "
+                         "the finished runs only; cost: the compute plan's env-steps/s")
     ap.add_argument("--plan", default=str(PLAN))
     ap.add_argument("--quick", action="store_true", help="the plan's quick section: a smoke run")
     ap.add_argument("--runs", default=str(RUNS), help="training runs and the evaluation cache")
@@ -502,12 +513,17 @@ def main(argv=None) -> int:
     docs.mkdir(parents=True, exist_ok=True)
     plan = load_plan(args.plan, args.quick)
     from agents.train import train_job
-    records = run_jobs(train_job, train_jobs(plan, runs), args.workers, args.address)
-    print(f"training: {len(records)} jobs done", flush=True)
-    evals = run_jobs(evaluate_job, eval_jobs(plan, runs), args.workers, args.address)
+    if args.command == "run":
+        records = run_jobs(train_job, train_jobs(plan, runs), args.workers, args.address)
+        print(f"training: {len(records)} jobs done", flush=True)
+    jobs = eval_jobs(plan, runs)
+    if args.command == "report":      # a run still training (or never started) is left out
+        jobs = [j for j in jobs if j.kind != "learner" or finished(Path(j.param))]
+    evals = run_jobs(evaluate_job, jobs, args.workers, args.address)
     rows = build_rows(plan, evals, runs)
     recs = [json.loads(p.read_text()) for p in runs.glob("*/*/*/seed_*/train.json")]
-    meta = {"command": "python benchmarks/learners.py" + (" --quick" if args.quick else ""),
+    meta = {"command": "python benchmarks/learners.py"
+            + (" report" if args.command == "report" else "") + (" --quick" if args.quick else ""),
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "wall_s": time.perf_counter() - t0,
             "train_wall_s": float(sum(r["wall_s"] for r in recs)),

@@ -245,6 +245,20 @@ def test_a_named_learner_entry_trains_its_algo_with_its_own_flags(tmp_path):
     assert L.learner_algo("tqc", {}) == "tqc"
 
 
+def test_report_leaves_out_runs_that_have_not_finished(tmp_path):
+    """``learners.py report`` evaluates a learner only when its run's train.json says done
+    (a run still training has checkpoints and best/ but no record)."""
+    import json as _json
+
+    from benchmarks import learners as L
+    done, busy = tmp_path / "done" / "seed_0", tmp_path / "busy" / "seed_0"
+    for d in (done, busy):
+        (d / "best").mkdir(parents=True)
+    (done / "train.json").write_text(_json.dumps({"done": True}))
+    assert L.finished(done) and L.finished(done / "best")
+    assert not L.finished(busy) and not L.finished(busy / "best")
+
+
 def test_seeds_on_the_dask_engine(tmp_path):
     """--seeds 0,1 --workers 2: two jobs on a local Dask cluster (workers import agents/)."""
     pytest.importorskip("stable_baselines3")
