@@ -109,7 +109,11 @@ def load_learner(model_dir) -> tuple[LearnedPolicy, dict]:
                            recurrent=record["algo"] == "recurrentppo")
     if record.get("residual"):       # a residual model drives on top of a fresh base controller
         from agents.residual import ResidualController, base_controller
-        base = base_controller(record["env_id"], record["residual"], record.get("difficulty"),
-                               record.get("plant_split"))
-        return ResidualController(policy, base, float(record["residual_scale"])), record
+        try:
+            base = base_controller(record["env_id"], record["residual"],
+                                   record.get("difficulty"), record.get("plant_split"))
+            return ResidualController(policy, base, record.get("residual_scale")), record
+        except (ValueError, NotImplementedError) as exc:
+            raise LearnerError(f"the residual model {zip_path} cannot get its base "
+                               f"controller: {_one_line(exc)}") from None
     return policy, record

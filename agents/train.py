@@ -432,6 +432,31 @@ def out_dir(args: TrainArgs) -> Path:
         HERE.parent / "runs" / args.env_id.split(":")[-1] / args.algo / f"seed_{args.seed}"
 
 
+def run_settings(args: TrainArgs, cfg: dict) -> dict:
+    """What a run's model depends on besides its budget (JSON-normalised): a finished run
+    or a checkpoint with other settings is not reused under the same ``--out``."""
+    from vibrogym.control import json_text
+    return json.loads(json_text({
+        "algo": args.algo, "env_id": args.env_id.split(":")[-1], "policy": cfg["policy"],
+        "difficulty": cfg["difficulty"], "plant_split": cfg["plant_split"],
+        "env_kwargs": cfg["env_kwargs"], "num_envs": cfg["num_envs"],
+        "frame_stack": cfg["frame_stack"], "normalize": cfg["normalize"],
+        "hyperparams": cfg["hyperparams"], "residual": args.residual or None,
+        "residual_scale": args.residual_scale if args.residual else None}))
+
+
+def _same_settings(saved, settings: dict, where: Path) -> None:
+    """Refuse to reuse ``where`` (a record or checkpoint) made with other settings; records
+    written before settings were stored (``saved`` None) are taken as they are."""
+    if saved is None or saved == settings:
+        return
+    diff = sorted(k for k in set(saved) | set(settings) if saved.get(k) != settings.get(k))
+    raise ValueError(f"{where} was made with other settings ({', '.join(diff)}: "
+                     f"{ {k: saved.get(k) for k in diff} } there, "
+                     f"{ {k: settings.get(k) for k in diff} } now): give another --out, "
+                     "or --no-resume to start over")
+
+
 def train(args: TrainArgs) -> dict:
     """Train one (algo, env, seed) into ``OUT`` (resuming when it can); the record."""
     import torch
@@ -441,10 +466,12 @@ def train(args: TrainArgs) -> dict:
     out = out_dir(args)
     out.mkdir(parents=True, exist_ok=True)
     record_path = out / "train.json"
+    settings = run_settings(args, cfg)
     if args.resume and record_path.exists():
         old = json.loads(record_path.read_text())
         if old.get("done") and old.get("env_steps", 0) >= cfg["timesteps"] \
                 and old.get("algo") == args.algo:
+            _same_settings(old.get("settings"), settings, record_path)
             return dict(old, skipped=True)
     last = out / "checkpoints" / "last.json"
     resume = args.resume and last.exists()
@@ -452,8 +479,10 @@ def train(args: TrainArgs) -> dict:
              "resumes": []}
     if resume:
         saved = json.loads(last.read_text())
+        _same_settings(saved.get("settings"), settings, last)
         state.update({k: saved[k] for k in state})
         state["resumes"].append(state["env_steps"])
+    state["settings"] = settings
     segment = len(state["resumes"])
     monitor = out / ("monitor.csv" if segment == 0 else f"resume{segment}.monitor.csv")
     venv = _make_venv(args, cfg, monitor)
@@ -499,7 +528,8 @@ def train(args: TrainArgs) -> dict:
               "eval_every": callback.every, "eval_episodes": args.eval_episodes,
               "validation": {"plant_split": cfg["plant_split"], "seed": VALIDATION_SEED},
               "learning_curve": state["curve"], "best": state["best"],
-              "resumes": state["resumes"], "versions": _versions(), "done": True}
+              "resumes": state["resumes"], "settings": settings, "versions": _versions(),
+              "done": True}
     _atomic_json(record_path, record)
     return record
 

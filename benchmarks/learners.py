@@ -88,13 +88,25 @@ def load_plan(path, quick: bool) -> dict:
             spec = dict(plan["tasks"][task])
             spec["difficulties"] = spec.get("difficulties", [None])[:1]
             spec["env_kwargs"] = dict(q.get("env_kwargs", {}).get(task) or smoke_kwargs(task))
-            spec["learners"] = {a: dict(l, timesteps=q.get("timesteps", 128),
-                                        seeds=[0], **q.get("train", {}).get(a, {}))
-                                for a, l in spec["learners"].items()
+            spec["learners"] = {a: quick_entry(a, l, q) for a, l in spec["learners"].items()
                                 if a in q.get("algos", list(spec["learners"]))}
             tasks[task] = spec
         plan["tasks"] = tasks
     return plan
+
+
+def quick_entry(name: str, entry: dict, quick: dict) -> dict:
+    """A learner entry at the quick section's budget: its ``train`` flags for the entry's
+    name, else for its algorithm; their ``hp`` merged over the entry's."""
+    train = quick.get("train", {})
+    flags = dict(train.get(name) or train.get(learner_algo(name, entry)) or {})
+    out = dict(entry, timesteps=quick.get("timesteps", 128), seeds=[0])
+    hp = dict(entry.get("hp") or {})
+    hp.update(flags.pop("hp", {}))
+    out.update(flags)
+    if hp:
+        out["hp"] = hp
+    return out
 
 
 # ------------------------------------------------------------ controllers
@@ -227,8 +239,12 @@ class EvalJob:
 def evaluate_job(job: EvalJob) -> dict:
     """Evaluate (or read the cache of) one :class:`EvalJob`."""
     path = Path(job.cache)
+    steps = run_env_steps(Path(job.param)) if job.kind == "learner" else None
     if path.exists():
-        return json.loads(path.read_text())
+        cached = json.loads(path.read_text())
+        # a learner's cache is of the model it evaluated: stale once the run trained on
+        if cached.get("env_steps") is None or cached["env_steps"] == steps:
+            return cached
     from vibrogym.benchmark import evaluate
     from vibrogym.studies.engine import limit_numba_threads
     limit_numba_threads()
@@ -240,7 +256,7 @@ def evaluate_job(job: EvalJob) -> dict:
            "episode_action_tv": list(res.episode_action_tv),
            "episode_at_bounds": list(res.episode_at_bounds), "metrics": res.metrics,
            "registered_reference": res.reference, "policy": res.policy,
-           "eval_wall_s": res.wall_time_s}
+           "eval_wall_s": res.wall_time_s, "env_steps": steps}
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json_text(out))
@@ -273,6 +289,14 @@ def eval_jobs(plan: dict, runs: Path) -> list[EvalJob]:
 
 
 # ---------------------------------------------------------------- report
+def run_env_steps(model_dir: Path):
+    """The env steps of the finished run behind a learner's model directory (None when
+    it has no record)."""
+    run = model_dir.parent if model_dir.name == "best" else model_dir
+    rec = run / "train.json"
+    return json.loads(rec.read_text()).get("env_steps") if rec.exists() else None
+
+
 def finished(model_dir: Path) -> bool:
     """Whether the training run of a learner's model directory (``seed_<k>`` or its
     ``best/``) has finished: its ``train.json`` says ``done``."""
@@ -433,6 +457,7 @@ def commit_models(plan: dict, runs: Path, models: Path) -> list[str]:
                 if (src / "vecnormalize.pkl").exists():
                     shutil.copy2(src / "vecnormalize.pkl", dst / "vecnormalize.pkl")
                 rec = json.loads((best / "train.json").read_text())
+                rec["controller"] = algo            # the plan's name: its benchmark row
                 if rec.get("hyperparams_file"):      # the record travels with the repository
                     rec["hyperparams_file"] = repo_relative(rec["hyperparams_file"])
                 (dst / "train.json").write_text(json.dumps(rec))

@@ -68,8 +68,8 @@ def run_one(scene_name: str, fidelity: str, drive, seed: int, transient: float,
             "wall_s": time.perf_counter() - t0}
 
 
-NOMINAL_FLAT_RATIO = 0.81    # the hopper scenes' shape (feeder.toml); rows before shapes were
-                             # swept carry no "flat_ratio" and are at it
+NOMINAL_FLAT_RATIO = 0.81    # the hopper scenes' shape (feeder.toml): rows written before shapes
+                             # were swept carry no "flat_ratio" and are all of hopper scenes
 
 
 def shape_of(row) -> float:
@@ -117,6 +117,8 @@ def flagged(err: float, se: float, q_paper: float, q_fast: float) -> bool:
     0.5 g/s apart."""
     if q_paper < 5e-3:
         return bool(abs(q_fast - q_paper) > 5e-4)
+    if not (np.isfinite(err) and np.isfinite(se)):      # a flow lost at one fidelity
+        return True
     return bool(abs(err) - 2 * se > 0.05)
 
 
@@ -132,11 +134,12 @@ def markdown(scene: str, cells: list, cmd: str) -> str:
                     f"{'**yes**' if c['flagged'] else 'no'} | {c['speedup']:.1f}x |")
     relative = [c for c in cells if c["flow_paper_g_s"] >= 5.0]   # where the 5 % rule applies
     worst = max(relative, key=lambda c: abs(c["error"])) if relative else None
-    tail = "" if worst is None else (
-        f"\n\nWorst cell of `fast` on `{scene}`: {100 * worst['error']:+.1f} +- "
-        f"{100 * worst['stderr']:.1f} % at p = {worst['flat_ratio']:g}, a = "
-        f"{1e3 * worst['drive'][0]:.3g} mm, f = {worst['drive'][1]:g} Hz; "
-        f"{sum(c['flagged'] for c in cells)} of {len(cells)} cells flagged.")
+    count = f"{sum(c['flagged'] for c in cells)} of {len(cells)} cells flagged."
+    tail = f"\n\n{count}" if worst is None else (
+        f"\n\nWorst cell of `fast` on `{scene}` (of the cells >= 5 g/s): "
+        f"{100 * worst['error']:+.1f} +- {100 * worst['stderr']:.1f} % at p = "
+        f"{worst['flat_ratio']:g}, a = {1e3 * worst['drive'][0]:.3g} mm, f = "
+        f"{worst['drive'][1]:g} Hz; {count}")
     return "\n".join(rows) + tail + f"\n\n`{cmd}` ({time.strftime('%Y-%m-%d')})."
 
 
@@ -146,7 +149,8 @@ def main(argv=None) -> int:
     ap.add_argument("--amplitudes", type=float, nargs="+", default=[5e-5, 1e-4, 2e-4])
     ap.add_argument("--frequencies", type=float, nargs="+", default=[100.0])
     ap.add_argument("--angles", type=float, nargs="+", default=[30.0])
-    ap.add_argument("--flat-ratios", type=float, nargs="+", default=[NOMINAL_FLAT_RATIO])
+    ap.add_argument("--flat-ratios", type=float, nargs="+", default=None,
+                    help="particle shapes p (default: the scene's own)")
     ap.add_argument("--block", default=None, help="docs block suffix (default: the scene)")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--transient", type=float, default=2.0)
@@ -160,6 +164,8 @@ def main(argv=None) -> int:
     rows = [json.loads(line) for line in data.read_text().splitlines() if line.strip()] \
         if data.exists() else []
     done = {key(r) for r in rows}
+    if args.flat_ratios is None:
+        args.flat_ratios = [vg.load_scene(args.scene).flat_ratio]
     drives = [(a, f, b) for b in args.angles for f in args.frequencies for a in args.amplitudes]
     seeds = list(range(args.seeds))
     for p in args.flat_ratios:

@@ -57,3 +57,10 @@ def test_a_trickle_is_judged_by_its_absolute_difference():
     assert near["error"] == pytest.approx(0.2) and near["flagged"] is False
     assert far["flagged"] is True
     assert none["error"] == 0.0 and none["flagged"] is False
+
+
+def test_a_flow_lost_at_fast_is_flagged():
+    """Paper flows 20 g/s, fast nothing: the worst possible cell, flagged."""
+    (cell,) = SF.summarise(_rows([0.0] * 3, [0.020, 0.021, 0.019]), "s", [(1e-4, 100.0, 30.0)],
+                           [0, 1, 2])
+    assert cell["flagged"] is True

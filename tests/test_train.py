@@ -245,6 +245,35 @@ def test_a_named_learner_entry_trains_its_algo_with_its_own_flags(tmp_path):
     assert L.learner_algo("tqc", {}) == "tqc"
 
 
+def test_a_run_with_other_settings_is_not_reused(tmp_path):
+    """The same --out with another hyperparameter (or residual scale) is refused with the
+    differing settings named, for a finished run and for a checkpoint alike."""
+    pytest.importorskip("stable_baselines3")
+    from dataclasses import replace
+
+    from agents.train import train
+    out = tmp_path / "r"
+    train(_args("sac", out, 16, checkpoint_every=8))
+    other = dict(FAST["sac"], gamma=0.5)
+    with pytest.raises(ValueError, match="other settings.*hyperparams"):
+        train(replace(_args("sac", out, 16), hp=other))
+    (out / "train.json").unlink()                       # only the checkpoint is left
+    with pytest.raises(ValueError, match="last.json was made with other settings"):
+        train(replace(_args("sac", out, 24), hp=other))
+    assert train(_args("sac", out, 24))["env_steps"] >= 24      # same settings: resumes
+
+
+def test_quick_entries_take_their_flags_by_name_or_algo():
+    from benchmarks import learners as L
+    quick = {"timesteps": 64, "train": {"sac": {"num_envs": 2, "hp": {"learning_starts": 16}}}}
+    entry = {"algo": "sac", "timesteps": 20000, "seeds": [0, 1], "residual": "reference",
+             "hp": {"gradient_steps": 8, "learning_starts": 1000}}
+    q = L.quick_entry("sac_residual", entry, quick)
+    assert q["timesteps"] == 64 and q["seeds"] == [0] and q["num_envs"] == 2
+    assert q["residual"] == "reference"
+    assert q["hp"] == {"gradient_steps": 8, "learning_starts": 16}
+
+
 def test_report_leaves_out_runs_that_have_not_finished(tmp_path):
     """``learners.py report`` evaluates a learner only when its run's train.json says done
     (a run still training has checkpoints and best/ but no record)."""
@@ -298,7 +327,7 @@ def test_committed_learners_reproduce_their_benchmark_score(model_dir):
     policy, rec = load_learner(model_dir)
     row = next(r for r in bench["rows"] if r["task"] == rec["env_id"] and r["difficulty"]
                == rec["difficulty"] and r["plant_split"] == "test_interp"
-               and r["controller"] == rec["algo"])
+               and r["controller"] == rec.get("controller", rec["algo"]))
     res = evaluate(rec["env_id"], policy, difficulty=rec["difficulty"],
                    plant_split="test_interp", episodes=2, seed=0)
     j_ref, j_rand = row["reference"]
