@@ -218,6 +218,11 @@ def test_learners_benchmark_quick(tmp_path):
             r = rows[(split, c)]
             assert set(L.ROW_KEYS) <= set(r)
         assert rows[(split, "random")]["score_iqm"] == pytest.approx(0.0)
+        # paired with the reference on the same episodes: the mean scores' difference
+        assert rows[(split, "random")]["vs_reference"] == pytest.approx(-100.0)
+        assert "vs_reference" not in rows[(split, "reference")]
+        lo, hi = rows[(split, "ppo")]["vs_reference_ci"]
+        assert lo <= rows[(split, "ppo")]["vs_reference"] <= hi
         assert rows[(split, "reference")]["score_iqm"] == pytest.approx(100.0)
         assert rows[(split, "ppo")]["env_steps"] >= 16 and rows[(split, "ppo")]["wall_s"] > 0
     assert "benchmark-table:begin" in (tmp_path / "docs" / "benchmark.md").read_text()
