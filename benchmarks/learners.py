@@ -245,8 +245,10 @@ def evaluate_job(job: EvalJob) -> dict:
     steps = run_env_steps(Path(job.param)) if job.kind == "learner" else None
     if path.exists():
         cached = json.loads(path.read_text())
-        # a learner's cache is of the model it evaluated: stale once the run trained on
-        if cached.get("env_steps") is None or cached["env_steps"] == steps:
+        # stale when the plan asks for another episode count, and a learner's once its
+        # run has trained on (the cache is of the model it evaluated)
+        if len(cached["returns"]) == job.episodes and \
+                (cached.get("env_steps") is None or cached["env_steps"] == steps):
             return cached
     from vibrogym.benchmark import evaluate
     from vibrogym.studies.engine import limit_numba_threads

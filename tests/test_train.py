@@ -293,6 +293,19 @@ def test_report_leaves_out_runs_that_have_not_finished(tmp_path):
     assert not L.finished(busy) and not L.finished(busy / "best")
 
 
+def test_a_cached_evaluation_is_stale_for_another_episode_count(tmp_path, monkeypatch):
+    """The evaluation cache is keyed by (task, difficulty, split, controller): a plan that
+    asks for more episodes re-evaluates instead of reading the shorter cached run."""
+    from benchmarks import learners as L
+    job = L.EvalJob("VibroConveyor-v0", None, "test_interp", "random", "random", None, 1,
+                    dict(TINY), str(tmp_path / "random.json"))
+    first = L.evaluate_job(job)
+    assert len(first["returns"]) == 1 and L.evaluate_job(job) == first       # cached
+    longer = L.evaluate_job(L.EvalJob(*[2 if f == "episodes" else getattr(job, f)
+                                        for f in job.__dataclass_fields__]))
+    assert len(longer["returns"]) == 2
+
+
 def test_seeds_on_the_dask_engine(tmp_path):
     """--seeds 0,1 --workers 2: two jobs on a local Dask cluster (workers import agents/)."""
     pytest.importorskip("stable_baselines3")
