@@ -106,17 +106,22 @@ def summarise(rows: list, scene: str, drives, seeds, flat_ratio: float = NOMINAL
         out.append({"drive": list(drive), "flat_ratio": flat_ratio, "seeds": int(min(q["fast"].size, q["paper"].size)),
                     "flow_paper_g_s": 1e3 * mp, "flow_fast_g_s": 1e3 * mf,
                     "error": float(err), "stderr": float(se),
-                    "flagged": flagged(err, se, mp, mf),
+                    "flagged": flagged(err, se, mp, mf, float(np.hypot(sf, sp))),
                     "speedup": wall["paper"] / wall["fast"]})
     return out
 
 
-def flagged(err: float, se: float, q_paper: float, q_fast: float) -> bool:
-    """The box study's rule: |error| beyond 5 % by more than two standard errors; below
-    5 g/s (a trickle, where a relative error means little) the rule is absolute: more than
-    0.5 g/s apart."""
-    if q_paper < 5e-3:
-        return bool(abs(q_fast - q_paper) > 5e-4)
+SMALL_FLOW, ABS_LIMIT = 10e-3, 1e-3     # kg/s: below 10 g/s the rule is 1 g/s absolute
+
+
+def flagged(err: float, se: float, q_paper: float, q_fast: float, abs_se: float) -> bool:
+    """The box study's rule (``benchmarks/box_frontier.py``): |error| beyond 5 % by more
+    than two standard errors; where the paper flow is below ``SMALL_FLOW`` = 10 g/s (a
+    trickle, where a relative error means little; about one particle in 0.6 s) the absolute
+    difference beyond ``ABS_LIMIT`` = 1 g/s by more than two standard errors (``abs_se``,
+    kg/s), as the box's 1 mm/s below 10 mm/s."""
+    if q_paper < SMALL_FLOW:
+        return bool(abs(q_fast - q_paper) - 2 * abs_se > ABS_LIMIT)
     if not (np.isfinite(err) and np.isfinite(se)):      # a flow lost at one fidelity
         return True
     return bool(abs(err) - 2 * se > 0.05)
@@ -132,11 +137,11 @@ def markdown(scene: str, cells: list, cmd: str) -> str:
                     f"{c['flow_paper_g_s']:.1f} | {c['flow_fast_g_s']:.1f} | "
                     f"{100 * c['error']:+.1f} +- {100 * c['stderr']:.1f} % | "
                     f"{'**yes**' if c['flagged'] else 'no'} | {c['speedup']:.1f}x |")
-    relative = [c for c in cells if c["flow_paper_g_s"] >= 5.0]   # where the 5 % rule applies
+    relative = [c for c in cells if c["flow_paper_g_s"] >= 1e3 * SMALL_FLOW]   # the 5 % rule's
     worst = max(relative, key=lambda c: abs(c["error"])) if relative else None
     count = f"{sum(c['flagged'] for c in cells)} of {len(cells)} cells flagged."
     tail = f"\n\n{count}" if worst is None else (
-        f"\n\nWorst cell of `fast` on `{scene}` (of the cells >= 5 g/s): "
+        f"\n\nWorst cell of `fast` on `{scene}` (of the cells >= 10 g/s): "
         f"{100 * worst['error']:+.1f} +- {100 * worst['stderr']:.1f} % at p = "
         f"{worst['flat_ratio']:g}, a = {1e3 * worst['drive'][0]:.3g} mm, f = "
         f"{worst['drive'][1]:g} Hz; {count}")

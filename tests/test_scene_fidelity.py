@@ -48,14 +48,15 @@ def test_shapes_are_summarised_apart_and_old_rows_are_the_nominal_shape():
 
 
 def test_a_trickle_is_judged_by_its_absolute_difference():
-    """Below 5 g/s the rule is 0.5 g/s apart, not 5 %: 2.0 vs 2.4 g/s (+20 %) passes,
-    2.0 vs 2.6 g/s fails, and no flow at either fidelity is no error."""
+    """Below 10 g/s the rule is 1 g/s apart beyond two standard errors, not 5 %: 2.0 vs
+    2.6 g/s (+30 %) passes, 2.0 vs 3.5 g/s fails, and no flow at either fidelity is no
+    error."""
     paper = [0.0020, 0.0021, 0.0019]
-    (near,) = SF.summarise(_rows([0.0024] * 3, paper), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
-    (far,) = SF.summarise(_rows([0.0026] * 3, paper), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
+    (near,) = SF.summarise(_rows([0.0026] * 3, paper), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
+    (far,) = SF.summarise(_rows([0.0035] * 3, paper), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
     (none,) = SF.summarise(_rows([0.0] * 3, [0.0] * 3), "s", [(1e-4, 100.0, 30.0)], [0, 1, 2])
-    assert near["error"] == pytest.approx(0.2) and near["flagged"] is False
-    assert far["flagged"] is True
+    assert near["error"] == pytest.approx(0.3) and near["flagged"] is False
+    assert far["flagged"] is True          # 1.5 g/s - 2 x 0.06 g/s > 1 g/s
     assert none["error"] == 0.0 and none["flagged"] is False
 
 
