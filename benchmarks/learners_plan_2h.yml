@@ -18,6 +18,10 @@ tasks:
       ppo: {timesteps: 20000, seeds: [0]}
       tqc: {timesteps: 10000, seeds: [0]}
       recurrentppo: {timesteps: 10000, seeds: [0]}
+      # residual SAC on the PI reference (agents/residual.py; third run, 2026-12-17)
+      sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
+                     seeds: [0, 1, 2], eval_episodes: 3, eval_every: 2000,
+                     hp: {gradient_steps: 8, learning_starts: 1000}}
   # second run (2026-12-17): the resonant drive, the issue-15 task that passes its gates;
   # 60,432 env steps, 4311 s of training.  SAC and PPO of the committed rows trained on the
   # build before that day's schedule/drift change, TQC and RecurrentPPO on the shipped one
@@ -32,13 +36,15 @@ tasks:
       recurrentppo: {timesteps: 10000, seeds: [0]}
       # third run (2026-12-17): SAC at 4x the env steps and update-to-data 1 (8 gradient
       # steps per 8 transitions instead of 2: ~22 ms each on this VM against ~60 ms of
-      # simulation per transition), 3 validation episodes per curve point
+      # simulation per transition), 3 validation episodes per curve point.  Not finished:
+      # seed 0 was stopped at 8 k steps (-270 / -381 on validation at 4 k / 8 k against the
+      # reference's -177) to give its core to sac_residual; resumable from its checkpoint
       sac_utd1: {algo: sac, timesteps: 40000, seeds: [0, 1], eval_episodes: 3,
                  eval_every: 4000, hp: {gradient_steps: 8}}
       # residual SAC (agents/residual.py): a correction of authority 0.25 on top of the
       # reference cascade, 8 single envs in DummyVecEnv, update-to-data 1
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
-                     seeds: [0], eval_episodes: 3, eval_every: 2000,
+                     seeds: [0, 1, 2], eval_episodes: 3, eval_every: 2000,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
 quick:
   tasks: [VibroConveyor-v0]
