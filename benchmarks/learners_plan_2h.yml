@@ -18,7 +18,8 @@ tasks:
       ppo: {timesteps: 20000, seeds: [0]}
       tqc: {timesteps: 10000, seeds: [0]}
       recurrentppo: {timesteps: 10000, seeds: [0]}
-      # residual SAC on the PI reference (agents/residual.py; third run, 2026-12-17)
+      # residual SAC on the PI reference (agents/residual.py; third run, 2026-12-17: 657 /
+      # 977 / 979 s of training; test_interp 101.9 [99.9, 103.1], paired +1.7 [+0.7, +2.7])
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
                      seeds: [0, 1, 2], eval_episodes: 3, eval_every: 2000,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
@@ -42,7 +43,8 @@ tasks:
       sac_utd1: {algo: sac, timesteps: 40000, seeds: [0, 1], eval_episodes: 3,
                  eval_every: 4000, hp: {gradient_steps: 8}}
       # residual SAC (agents/residual.py): a correction of authority 0.25 on top of the
-      # reference cascade, 8 single envs in DummyVecEnv, update-to-data 1
+      # reference cascade, 8 single envs in DummyVecEnv, update-to-data 1 (run 2026-12-17:
+      # 2538 / 2363 / 1591 s; test_interp 119.7 [114.2, 124.5], paired +15.3 [+5.6, +24.8])
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
                      seeds: [0, 1, 2], eval_episodes: 3, eval_every: 2000,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
