@@ -86,3 +86,28 @@ def test_residual_sac_trains_saves_and_loads_as_the_composed_controller(tmp_path
     assert isinstance(policy, ResidualController) and record["residual"] == "reference"
     res = evaluate(TASK, policy, plant_split="test_interp", episodes=1, env_kwargs=TINY)
     assert res.lengths == (6,) and np.isfinite(res.mean_return)
+
+
+@pytest.mark.parametrize("task", ["VibroFeedRate-v0", "VibroDosing-v0", "VibroResonantDrive-v0",
+                                  "VibroSurge-v0"])
+def test_a_zero_residual_is_the_reference_on_every_task(task):
+    """Every issue-15 task's reference is a base a residual can sit on: with a_res = 0 the
+    residual env reproduces the reference's rewards step for step (its tiny version,
+    ``agents.task_controllers.smoke_kwargs``, at medium on the train split), also where the
+    reference keeps state across the episode (the doser's in-flight learning, the surge
+    controller's level filter) and reads ``info``."""
+    from agents.task_controllers import smoke_kwargs
+    kw = dict(smoke_kwargs(task), difficulty="medium", plant_split="train")
+    ref = run_episode(gym.make(f"vibrogym:{task}", **kw),
+                      base_controller(task, "reference", "medium", "train"), seed=2)
+    env = ResidualEnv(gym.make(f"vibrogym:{task}", **kw),
+                      base_controller(task, "reference", "medium", "train"), scale=0.25)
+    obs, _ = env.reset(seed=2)
+    n = env.action_space.shape[0]
+    rewards = []
+    for k in range(ref.steps):
+        assert np.allclose(obs[-n:], ref.actions[k], atol=1e-7)
+        obs, r, term, trunc, _ = env.step(np.zeros(n, np.float32))
+        rewards.append(r)
+    assert term or trunc
+    assert np.array_equal(np.array(rewards), ref.rewards)
