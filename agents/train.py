@@ -47,7 +47,12 @@ This module owns the training protocol of issue 16:
   reference controller (``agents/residual.py``): the drive is clip(a_ref + scale a), scale
   = ``--residual-scale``, the observation has a_ref appended; the training envs are then
   single envs in SB3's ``DummyVecEnv`` (each with its own reference), and the saved model
-  loads as the composed controller.
+  loads as the composed controller.  ``--zero-init`` (the actor's output layer starts at
+  zero: the untrained residual is exactly the reference, and the learning curve gets a
+  point at 0 steps) and ``--critic-burn-in N`` (for N env steps after ``learning_starts``
+  only the critics learn) are residual policy learning's start-up (Silver et al. 2018);
+  with ``--use-sde-at-warmup`` the warm-up transitions are the base's own actions plus
+  the gSDE noise of the zero policy, not uniform residuals.
 * **Scale-out**: ``--seeds`` (``0,1,2`` or ``0:4``) trains one job per seed into
   ``OUT/seed_<k>`` on the Dask engine (:mod:`vibrogym.studies.engine`): ``--workers N``
   single-thread local processes (default all cores, 0 = one after the other in this
@@ -88,6 +93,8 @@ NOT_HYPERPARAMETERS = {"self", "policy", "env", "seed", "device", "verbose", "te
                        "_init_setup_model", "action_noise", "replay_buffer_class",
                        "rollout_buffer_class"}
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+# the off-policy start-up options (recorded in a run's settings only when set)
+COMMISSIONING = ("zero_init", "critic_burn_in")
 
 
 @dataclass
@@ -107,6 +114,10 @@ class TrainArgs:
     residual: str = ""                      # "" | "reference": learn a correction on top of
                                             # the task's reference (agents/residual.py)
     residual_scale: float = 0.25            # the residual's authority (fraction of the range)
+    zero_init: bool = False                 # sac / tqc: the actor's output layer starts at 0,
+                                            # so the untrained residual is exactly 0
+    critic_burn_in: int = 0                 # sac / tqc: env steps after learning_starts with
+                                            # the actor and entropy coefficient held
     policy: str = ""                        # "" = the YAML's (else the algo's default)
     normalize: str = ""                     # JSON: true / false / VecNormalize kwargs; "" = YAML's
     hyperparams: str = ""                   # "" = agents/hyperparams/<algo>.yml
@@ -402,6 +413,10 @@ def _curve_callback(args: TrainArgs, cfg: dict, out: Path, state: dict, norm):
                 if old.is_dir() and old.name != str(steps):
                     shutil.rmtree(old, ignore_errors=True)
 
+        def _on_training_start(self) -> None:
+            if args.zero_init and not state["curve"]:
+                self.point()        # the untrained policy: with zero_init the base itself
+
         def _on_step(self) -> bool:
             n = self.num_timesteps
             if n >= self.next_eval:
@@ -413,6 +428,68 @@ def _curve_callback(args: TrainArgs, cfg: dict, out: Path, state: dict, norm):
             return True
 
     return Curve()
+
+
+def zero_actor_output(model) -> None:
+    """Set the actor's output layer (the mean of its action distribution) of a SAC / TQC
+    ``model`` to zero: the deterministic policy then outputs tanh(0) = 0 everywhere, so an
+    untrained residual is exactly its base controller (the zero-initialised residual of
+    Silver et al. 2018, arXiv:1812.06298)."""
+    import torch
+    mu = model.actor.mu
+    layer = mu[0] if isinstance(mu, torch.nn.Sequential) else mu
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
+
+
+def _burn_in_callback(args: TrainArgs, learning_starts: int):
+    """Critic burn-in (SAC / TQC): until ``learning_starts + critic_burn_in`` env steps
+    only the critics learn -- the actor's parameters take no gradient and the entropy
+    coefficient is put back to its start value at every env step (so it moves by at most
+    one training call's steps) --, so the policy leaves its start (with
+    ``zero_init``: the base controller) only once the critic has learnt the value of the
+    actions around it (the burn-in of residual policy learning, Silver et al. 2018; the
+    critic's "cold start" of residual RL)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class BurnIn(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.until = learning_starts + args.critic_burn_in
+            self.frozen = None
+            self.log_ent0 = None
+
+        def _set(self, frozen: bool) -> None:
+            for p in self.model.actor.parameters():
+                p.requires_grad_(not frozen)
+            self.frozen = frozen
+
+        def _on_training_start(self) -> None:
+            coef = getattr(self.model, "log_ent_coef", None)
+            self.log_ent0 = None if coef is None else coef.detach().clone()
+            self._set(self.model.num_timesteps < self.until)
+
+        def _on_step(self) -> bool:
+            if self.frozen:
+                if self.log_ent0 is not None:
+                    with __import__("torch").no_grad():
+                        self.model.log_ent_coef.copy_(self.log_ent0)
+                if self.model.num_timesteps >= self.until:
+                    self._set(False)
+            return True
+
+    return BurnIn()
+
+
+def _check_commissioning(args: TrainArgs) -> None:
+    if (args.zero_init or args.critic_burn_in) and args.algo not in ("sac", "tqc"):
+        raise ValueError(f"zero_init / critic_burn_in are invalid for algo = {args.algo!r}: "
+                         "options of the off-policy actor-critics sac and tqc")
+    if isinstance(args.critic_burn_in, bool) or not isinstance(args.critic_burn_in, int) \
+            or args.critic_burn_in < 0:
+        raise ValueError(f"critic_burn_in = {args.critic_burn_in!r} is invalid: an integer "
+                         ">= 0 (env steps after learning_starts)")
 
 
 # ------------------------------------------------------------------ train
@@ -442,7 +519,8 @@ def run_settings(args: TrainArgs, cfg: dict) -> dict:
         "env_kwargs": cfg["env_kwargs"], "num_envs": cfg["num_envs"],
         "frame_stack": cfg["frame_stack"], "normalize": cfg["normalize"],
         "hyperparams": cfg["hyperparams"], "residual": args.residual or None,
-        "residual_scale": args.residual_scale if args.residual else None}))
+        "residual_scale": args.residual_scale if args.residual else None,
+        **{k: getattr(args, k) for k in COMMISSIONING if getattr(args, k)}}))
 
 
 def _same_settings(saved, settings: dict, where: Path) -> None:
@@ -461,6 +539,7 @@ def train(args: TrainArgs) -> dict:
     """Train one (algo, env, seed) into ``OUT`` (resuming when it can); the record."""
     import torch
     torch.set_num_threads(1)
+    _check_commissioning(args)
     cls = algo_class(args.algo)
     cfg = resolve(args)
     out = out_dir(args)
@@ -497,11 +576,17 @@ def train(args: TrainArgs) -> dict:
     else:
         model = cls(cfg["policy"], venv, seed=args.seed, verbose=0, device="cpu",
                     tensorboard_log=args.tensorboard or None, **cfg["kwargs"])
+        if args.zero_init:
+            zero_actor_output(model)
     callback = _curve_callback(args, cfg, out, state, norm)
+    callbacks = callback
+    if args.critic_burn_in:
+        from stable_baselines3.common.callbacks import CallbackList
+        callbacks = CallbackList([callback, _burn_in_callback(args, model.learning_starts)])
     remaining = cfg["timesteps"] - int(model.num_timesteps)
     try:
         if remaining > 0:
-            model.learn(total_timesteps=remaining, callback=callback,
+            model.learn(total_timesteps=remaining, callback=callbacks,
                         reset_num_timesteps=not resume, progress_bar=args.progress)
         else:
             callback.init_callback(model)
@@ -520,6 +605,7 @@ def train(args: TrainArgs) -> dict:
               "num_envs": cfg["num_envs"], "frame_stack": cfg["frame_stack"],
               "residual": args.residual or None,
               "residual_scale": args.residual_scale if args.residual else None,
+              "zero_init": args.zero_init, "critic_burn_in": args.critic_burn_in,
               "normalize": cfg["normalize"], "hyperparams": cfg["hyperparams"],
               "hyperparams_file": cfg["hyperparams_file"], "timesteps": cfg["timesteps"],
               "env_steps": int(model.num_timesteps), "wall_s": wall,

@@ -111,3 +111,44 @@ def test_a_zero_residual_is_the_reference_on_every_task(task):
         rewards.append(r)
     assert term or trunc
     assert np.array_equal(np.array(rewards), ref.rewards)
+
+
+def test_zero_init_and_critic_burn_in_start_the_learner_at_the_reference(tmp_path):
+    """``zero_init``: the untrained residual is exactly 0, so the curve's point at 0 env
+    steps is the reference's own validation return; ``critic_burn_in``: while it lasts the
+    actor (and the entropy coefficient) do not move, the critic does."""
+    pytest.importorskip("stable_baselines3")
+    import torch
+    from agents.learned import algo_class
+    from agents.train import VALIDATION_SEED, TrainArgs, train
+    from vibrogym.benchmark import evaluate
+    args = TrainArgs(algo="sac", env_id=TASK, timesteps=32, num_envs=2, env_kwargs=dict(TINY),
+                     out=str(tmp_path / "r"), eval_episodes=1, eval_every=1000,
+                     residual="reference", residual_scale=0.3, zero_init=True,
+                     critic_burn_in=1000, checkpoint_every=32,
+                     hp={"learning_starts": 8, "batch_size": 8, "use_sde_at_warmup": True})
+    rec = train(args)
+    assert rec["zero_init"] and rec["critic_burn_in"] == 1000
+    assert rec["settings"]["zero_init"] is True and rec["settings"]["critic_burn_in"] == 1000
+    ref = evaluate(TASK, base_controller(TASK, "reference", None, "train"),
+                   plant_split="train", episodes=1, seed=VALIDATION_SEED, env_kwargs=TINY)
+    first = rec["learning_curve"][0]
+    assert first["env_steps"] == 0 and first["mean_return"] == ref.mean_return
+    model = algo_class("sac").load(tmp_path / "r" / "model.zip", device="cpu")
+    mu = model.actor.mu[0] if isinstance(model.actor.mu, torch.nn.Sequential) else model.actor.mu
+    assert torch.count_nonzero(mu.weight) == 0 and torch.count_nonzero(mu.bias) == 0
+    # "auto" starts at log 1 = 0; the callback puts it back every env step, so at most the
+    # last training call's few Adam steps (lr 7.3e-4 each) remain
+    assert abs(float(model.log_ent_coef.detach())) < 0.01
+    # the critics did learn: they differ from the target critics' start copies
+    q = model.critic.state_dict()
+    q_target = model.critic_target.state_dict()
+    assert any(not torch.equal(q[k], q_target[k]) for k in q)
+
+
+def test_commissioning_options_are_checked():
+    from agents.train import TrainArgs, train
+    with pytest.raises(ValueError, match="zero_init / critic_burn_in are invalid for algo = 'ppo'"):
+        train(TrainArgs(algo="ppo", env_id=TASK, timesteps=8, zero_init=True))
+    with pytest.raises(ValueError, match="critic_burn_in = -1"):
+        train(TrainArgs(algo="sac", env_id=TASK, timesteps=8, critic_burn_in=-1))
