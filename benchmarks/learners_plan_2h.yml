@@ -48,6 +48,43 @@ tasks:
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
                      seeds: [0, 1, 2], eval_episodes: 3, eval_every: 2000,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
+  # fourth run (2026-12-17, session 2): the three tasks that do not pass issue 15's gates,
+  # one seed each of the residual SAC -- the recipe above (sac_residual) and the same with
+  # residual policy learning's start-up (sac_residual_c: a zero-initialised actor output,
+  # so the untrained residual is the reference; warm-up transitions from that policy's
+  # gSDE noise instead of uniform residuals; 2000 env steps of critic burn-in; a curve
+  # point at 0 steps).  The best constant of each task's gates only (these episodes cost
+  # 300-600 intervals each).  Figures: docs/benchmark.md, fourth-run reading.
+  VibroFeedRate-v0:
+    difficulties: [medium]
+    constants: [[-0.571429, 0.5]]     # 0.08 mm at 100 Hz: the gates' best constant
+    learners:
+      sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 12000,
+                     seeds: [0], eval_episodes: 2, eval_every: 3000,
+                     hp: {gradient_steps: 8, learning_starts: 1000}}
+      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 12000,
+                       seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
+                       critic_burn_in: 2000,
+                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+  VibroSurge-v0:
+    difficulties: [medium]
+    constants: [[-0.630, 0.5]]        # 1.15 Q_nom (0.072 mm at 100 Hz): the gates' best
+    learners:
+      sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
+                     seeds: [0], eval_episodes: 2, eval_every: 2500,
+                     hp: {gradient_steps: 8, learning_starts: 1000}}
+      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
+                       seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
+                       critic_burn_in: 2000,
+                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+  VibroDosing-v0:
+    difficulties: [medium]
+    constants: [[-0.75, 0.5]]         # 0.055 mm at 100 Hz: the gates' best constant
+    learners:
+      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
+                       seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
+                       critic_burn_in: 2000,
+                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
 quick:
   tasks: [VibroConveyor-v0]
   episodes: 1

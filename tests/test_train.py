@@ -351,3 +351,43 @@ def test_committed_learners_reproduce_their_benchmark_score(model_dir):
     j_ref, j_rand = row["reference"]
     s = 100.0 * (res.mean_return - j_rand) / (j_ref - j_rand)
     assert row["ci_low"] <= s <= row["ci_high"], (s, row["ci_low"], row["ci_high"])
+
+
+@pytest.mark.parametrize("plan_file", sorted(p.name for p in (ROOT / "benchmarks").glob(
+    "learners_plan*.yml")))
+def test_every_plan_builds_its_training_jobs(plan_file):
+    """Each shipped plan parses, every learner entry becomes valid training jobs (its flags
+    are agents/train.py arguments, its hyperparameters the algorithm's, its options
+    pass the program's checks), and its constants are actions of the task's box."""
+    pytest.importorskip("stable_baselines3")
+    pytest.importorskip("sb3_contrib")
+    import gymnasium as gym
+    import benchmarks.learners as L
+    from agents.train import _check_commissioning, resolve
+    plan = L.load_plan(ROOT / "benchmarks" / plan_file, quick=False)
+    jobs = L.train_jobs(plan, Path("/nonexistent"))
+    assert jobs
+    for job in jobs:
+        cfg = resolve(job)
+        _check_commissioning(job)
+        assert cfg["timesteps"] == job.timesteps and job.plant_split == "train"
+    for task, spec in plan["tasks"].items():
+        env = gym.make(f"vibrogym:{task}")
+        space = env.action_space
+        env.close()
+        for a in spec.get("constants") or []:
+            assert space.contains(np.asarray(a, np.float32)), (plan_file, task, a)
+
+
+def test_the_full_plan_covers_every_task_and_algorithm():
+    """Issue 16's protocol in benchmarks/learners_plan.yml: every task with a reference,
+    each of the four algorithms on >= 1 seed, and >= 3 seeds of a residual learner."""
+    import yaml
+    from agents.task_controllers import registered
+    plan = yaml.safe_load((ROOT / "benchmarks" / "learners_plan.yml").read_text())
+    assert set(plan["tasks"]) == set(registered())
+    for task, spec in plan["tasks"].items():
+        algos = {e.get("algo", name) for name, e in spec["learners"].items()}
+        assert algos >= {"ppo", "sac", "tqc", "recurrentppo"}, task
+        assert any(e.get("residual") and len(e["seeds"]) >= 3
+                   for e in spec["learners"].values()), task
