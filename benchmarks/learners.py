@@ -416,12 +416,17 @@ def plot_curves(plan: dict, runs: Path, path: Path) -> None:
     keys = [(t, d) for t, s in plan["tasks"].items() for d in s.get("difficulties", [None])]
     fig, axes = plt.subplots(len(keys), 2, figsize=(10, 3.2 * len(keys)), squeeze=False)
     for (task, diff), (ax_s, ax_w) in zip(keys, axes):
+        base = None     # a zero-initialised residual's 0-step point: the reference's return
         for algo, lp in plan["tasks"][task]["learners"].items():
             curves = []
             for seed in lp["seeds"]:
                 f = runs / task / str(diff) / algo / f"seed_{seed}" / "train.json"
                 if f.exists():
-                    curves.append(json.loads(f.read_text())["learning_curve"])
+                    rec = json.loads(f.read_text())
+                    curves.append(rec["learning_curve"])
+                    c0 = rec["learning_curve"][:1]
+                    if rec.get("zero_init") and c0 and c0[0]["env_steps"] == 0:
+                        base = c0[0]["mean_return"]
             if not curves:
                 continue
             n = min(len(c) for c in curves)
@@ -432,6 +437,9 @@ def plot_curves(plan: dict, runs: Path, path: Path) -> None:
                 line, = ax.plot(x, np.median(ret, axis=0), label=f"{algo} ({len(curves)} seeds)")
                 ax.fill_between(x, ret.min(axis=0), ret.max(axis=0), alpha=0.2,
                                 color=line.get_color())
+        if base is not None:
+            for ax in (ax_s, ax_w):
+                ax.axhline(base, color="k", ls="--", lw=1, label="reference")
         ax_s.set(xlabel="env steps", ylabel="validation return (train split)",
                  title=f"{task} ({diff or 'default'})")
         ax_w.set(xlabel="training wall time (s)", title="median, range over seeds")

@@ -48,6 +48,12 @@ tasks:
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
                      seeds: [0, 1, 2], eval_episodes: 3, eval_every: 2000,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
+      # the same with residual policy learning's start-up (fourth run, below): does the
+      # recipe the full plan uses keep the gain where the plain one has it?
+      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
+                       seeds: [0], eval_episodes: 3, eval_every: 2000, zero_init: true,
+                       critic_burn_in: 2000,
+                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
   # fourth run (2026-12-17, session 2): the three tasks that do not pass issue 15's gates,
   # one seed each of the residual SAC -- the recipe above (sac_residual) and the same with
   # residual policy learning's start-up (sac_residual_c: a zero-initialised actor output,
@@ -73,7 +79,7 @@ tasks:
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
                      seeds: [0], eval_episodes: 2, eval_every: 2500,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
-      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
+      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 4000,
                        seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
                        critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
