@@ -176,7 +176,8 @@ def train_jobs(plan: dict, runs: Path) -> list:
     for task, spec in plan["tasks"].items():
         for diff in spec.get("difficulties", [None]):
             for name, lp in spec["learners"].items():
-                flags = {k: v for k, v in lp.items() if k not in ("timesteps", "seeds", "algo")}
+                flags = {k: v for k, v in lp.items()
+                         if k not in ("timesteps", "seeds", "algo", "commit")}
                 hp = flags.pop("hp", {})
                 for seed in lp["seeds"]:
                     out = runs / task / str(diff) / name / f"seed_{seed}"
@@ -459,11 +460,16 @@ def repo_relative(path: str) -> str:
 
 
 def commit_models(plan: dict, runs: Path, models: Path) -> list[str]:
-    """Copy each (task, difficulty, algo)'s best-validation seed to ``models``."""
+    """Copy each (task, difficulty, algo)'s best-validation seed to ``models``; an entry
+    with ``commit: false`` is left out (a second recipe of an algorithm whose other entry
+    holds the task's model: the issue asks for the best model per (task, algorithm), and
+    each committed model costs the test suite its evaluation)."""
     done = []
     for task, spec in plan["tasks"].items():
         for diff in spec.get("difficulties", [None]):
             for algo, lp in spec["learners"].items():
+                if lp.get("commit", True) is False:
+                    continue
                 best, best_ret = None, -np.inf
                 for seed in lp["seeds"]:
                     d = runs / task / str(diff) / algo / f"seed_{seed}"

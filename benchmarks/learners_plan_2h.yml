@@ -66,18 +66,23 @@ tasks:
     constants: [[-0.571429, 0.5]]     # 0.08 mm at 100 Hz: the gates' best constant
     learners:
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 12000,
-                     seeds: [0], eval_episodes: 2, eval_every: 3000,
+                     seeds: [0, 1, 2], eval_episodes: 2, eval_every: 3000,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
+      # commit: false -- the plain recipe's model is the task's residual SAC (better on
+      # validation, -101.0 against -104.3)
       sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 12000,
                        seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
+                       commit: false,
                        critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
   VibroSurge-v0:
     difficulties: [medium]
     constants: [[-0.630, 0.5]]        # 1.15 Q_nom (0.072 mm at 100 Hz): the gates' best
     learners:
+      # commit: false -- the start-up recipe's model (the untrained residual: -291.1 on
+      # validation against -321.6) is the task's residual SAC
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
-                     seeds: [0], eval_episodes: 2, eval_every: 2500,
+                     seeds: [0], eval_episodes: 2, eval_every: 2500, commit: false,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
       sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 4000,
                        seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
