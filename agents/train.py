@@ -47,10 +47,10 @@ This module owns the training protocol of issue 16:
   reference controller (``agents/residual.py``): the drive is clip(a_ref + scale a), scale
   = ``--residual-scale``, the observation has a_ref appended; the training envs are then
   single envs in SB3's ``DummyVecEnv`` (each with its own reference), and the saved model
-  loads as the composed controller.  ``--zero-init`` (the actor's output layer starts at
-  zero: the untrained residual is exactly the reference, and the learning curve gets a
-  point at 0 steps) and ``--critic-burn-in N`` (for N env steps after ``learning_starts``
-  only the critics learn) are residual policy learning's start-up (Silver et al. 2018);
+  loads as the composed controller.  ``--zero-init`` (the layer of the action mean starts
+  at zero, any algo: the untrained residual is exactly the reference, and the learning
+  curve gets a point at 0 steps) and ``--critic-burn-in N`` (SAC / TQC: for N env steps
+  after ``learning_starts`` only the critics learn) are residual policy learning's start-up (Silver et al. 2018);
   with ``--use-sde-at-warmup`` the warm-up transitions are the base's own actions plus
   the gSDE noise of the zero policy, not uniform residuals.
 * **Scale-out**: ``--seeds`` (``0,1,2`` or ``0:4``) trains one job per seed into
@@ -114,8 +114,8 @@ class TrainArgs:
     residual: str = ""                      # "" | "reference": learn a correction on top of
                                             # the task's reference (agents/residual.py)
     residual_scale: float = 0.25            # the residual's authority (fraction of the range)
-    zero_init: bool = False                 # sac / tqc: the actor's output layer starts at 0,
-                                            # so the untrained residual is exactly 0
+    zero_init: bool = False                 # the layer of the action mean starts at 0, so
+                                            # the untrained residual is exactly 0
     critic_burn_in: int = 0                 # sac / tqc: env steps after learning_starts with
                                             # the actor and entropy coefficient held
     policy: str = ""                        # "" = the YAML's (else the algo's default)
@@ -431,13 +431,17 @@ def _curve_callback(args: TrainArgs, cfg: dict, out: Path, state: dict, norm):
 
 
 def zero_actor_output(model) -> None:
-    """Set the actor's output layer (the mean of its action distribution) of a SAC / TQC
-    ``model`` to zero: the deterministic policy then outputs tanh(0) = 0 everywhere, so an
-    untrained residual is exactly its base controller (the zero-initialised residual of
-    Silver et al. 2018, arXiv:1812.06298)."""
+    """Set the layer that gives the mean of the action distribution to zero: the actor's
+    ``mu`` of SAC / TQC (the deterministic policy then outputs tanh(0) = 0 everywhere) or
+    the ``action_net`` of PPO / RecurrentPPO (the Gaussian's mean is 0; its spread is the
+    policy's ``log_std``).  An untrained residual is then exactly its base controller (the
+    zero-initialised residual of Silver et al. 2018, arXiv:1812.06298)."""
     import torch
-    mu = model.actor.mu
-    layer = mu[0] if isinstance(mu, torch.nn.Sequential) else mu
+    if hasattr(model, "actor"):
+        mu = model.actor.mu
+        layer = mu[0] if isinstance(mu, torch.nn.Sequential) else mu
+    else:
+        layer = model.policy.action_net
     with torch.no_grad():
         layer.weight.zero_()
         layer.bias.zero_()
@@ -483,9 +487,10 @@ def _burn_in_callback(args: TrainArgs, learning_starts: int):
 
 
 def _check_commissioning(args: TrainArgs) -> None:
-    if (args.zero_init or args.critic_burn_in) and args.algo not in ("sac", "tqc"):
-        raise ValueError(f"zero_init / critic_burn_in are invalid for algo = {args.algo!r}: "
-                         "options of the off-policy actor-critics sac and tqc")
+    if args.critic_burn_in and args.algo not in ("sac", "tqc"):
+        raise ValueError(f"critic_burn_in is invalid for algo = {args.algo!r}: an option of "
+                         "the off-policy actor-critics sac and tqc (PPO's critic learns "
+                         "from the rollouts of the policy it judges)")
     if isinstance(args.critic_burn_in, bool) or not isinstance(args.critic_burn_in, int) \
             or args.critic_burn_in < 0:
         raise ValueError(f"critic_burn_in = {args.critic_burn_in!r} is invalid: an integer "

@@ -146,9 +146,31 @@ def test_zero_init_and_critic_burn_in_start_the_learner_at_the_reference(tmp_pat
     assert any(not torch.equal(q[k], q_target[k]) for k in q)
 
 
+@pytest.mark.parametrize("algo", ["ppo", "recurrentppo"])
+def test_zero_init_starts_an_on_policy_residual_at_the_reference(algo, tmp_path):
+    """``zero_init`` for PPO and RecurrentPPO zeroes the action mean's layer: the
+    deterministic untrained residual (feed-forward or LSTM) is exactly the reference, so
+    the curve's 0-step point is the reference's validation return (SB3's own start, gain
+    0.01, would move the drive and the return)."""
+    pytest.importorskip("sb3_contrib")
+    from agents.train import VALIDATION_SEED, TrainArgs, train
+    from vibrogym.benchmark import evaluate
+    args = TrainArgs(algo=algo, env_id=TASK, timesteps=16, num_envs=2, env_kwargs=dict(TINY),
+                     out=str(tmp_path / algo), eval_episodes=1, eval_every=1000,
+                     residual="reference", residual_scale=0.3, zero_init=True,
+                     hp={"n_steps": 8, "batch_size": 8, "n_epochs": 1,
+                         "policy_kwargs": {"log_std_init": -2.0}})
+    rec = train(args)
+    assert rec["settings"]["zero_init"] is True
+    ref = evaluate(TASK, base_controller(TASK, "reference", None, "train"),
+                   plant_split="train", episodes=1, seed=VALIDATION_SEED, env_kwargs=TINY)
+    first = rec["learning_curve"][0]
+    assert first["env_steps"] == 0 and first["mean_return"] == ref.mean_return
+
+
 def test_commissioning_options_are_checked():
     from agents.train import TrainArgs, train
-    with pytest.raises(ValueError, match="zero_init / critic_burn_in are invalid for algo = 'ppo'"):
-        train(TrainArgs(algo="ppo", env_id=TASK, timesteps=8, zero_init=True))
+    with pytest.raises(ValueError, match="critic_burn_in is invalid for algo = 'ppo'"):
+        train(TrainArgs(algo="ppo", env_id=TASK, timesteps=8, critic_burn_in=100))
     with pytest.raises(ValueError, match="critic_burn_in = -1"):
         train(TrainArgs(algo="sac", env_id=TASK, timesteps=8, critic_burn_in=-1))
