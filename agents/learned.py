@@ -80,9 +80,11 @@ def load_record(model_dir) -> dict:
     raise LearnerError(f"no training record train.json in {here} or {here.parent}")
 
 
-def load_learner(model_dir) -> tuple[LearnedPolicy, dict]:
+def load_learner(model_dir, interlock: bool | None = None) -> tuple[LearnedPolicy, dict]:
     """``(LearnedPolicy, record)`` of the model saved in ``model_dir`` (see the module
-    docstring); :class:`LearnerError` (one line) when a file is missing or unreadable."""
+    docstring); :class:`LearnerError` (one line) when a file is missing or unreadable.
+    ``interlock`` (residual models): put the base's interlock after the learned layer
+    (``agents/residual.py``); None = as the model was trained."""
     import torch
     torch.set_num_threads(1)
     here = Path(model_dir)
@@ -112,7 +114,9 @@ def load_learner(model_dir) -> tuple[LearnedPolicy, dict]:
         try:
             base = base_controller(record["env_id"], record["residual"],
                                    record.get("difficulty"), record.get("plant_split"))
-            return ResidualController(policy, base, record.get("residual_scale")), record
+            lock = bool(record.get("interlock", False)) if interlock is None else interlock
+            return ResidualController(policy, base, record.get("residual_scale"),
+                                      interlock=lock), record
         except (ValueError, NotImplementedError) as exc:
             raise LearnerError(f"the residual model {zip_path} cannot get its base "
                                f"controller: {_one_line(exc)}") from None

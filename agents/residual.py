@@ -24,13 +24,21 @@ within a bounded authority ``scale`` (a fraction of the action range).
 The base controller is called exactly once per env step, with the latest observation and
 info, as :func:`vibrogym.control.run_episode` calls any controller, so training and
 evaluation see the same sequence of base actions.
+
+**Interlock after the learned layer** (``interlock=True``; off by default, so the models
+trained before it reproduce).  A base with protective limits (the resonant drive's
+over-stroke cut and duty slew limit) exposes them as ``base.interlock(action) -> action``;
+the composed drive then passes through it last, so the residual's authority never reaches
+past the base's protection -- the learned layer sits *before* the safety chain, as a
+deployed feeder would wire it.  ``info["interlocked"]`` says when it changed the drive.
+Asking for it on a base without the method is a ``ValueError``.
 """
 from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["ResidualEnv", "ResidualController", "base_controller", "BASES"]
+__all__ = ["ResidualEnv", "ResidualController", "base_controller", "interlocked", "BASES"]
 
 BASES = ("reference",)      # the roles of agents/task_controllers.py a residual can sit on
 
@@ -52,6 +60,24 @@ def _check_scale(scale) -> float:
     return float(scale)
 
 
+def _check_interlock(base, interlock) -> bool:
+    if not isinstance(interlock, bool):
+        raise ValueError(f"interlock = {interlock!r} is invalid: True or False")
+    if interlock and not callable(getattr(base, "interlock", None)):
+        raise ValueError(f"interlock = True is invalid for the base {base!r}: it has no "
+                         "interlock(action) method (VibroResonantDrive-v0's reference has)")
+    return interlock
+
+
+def interlocked(base, applied: np.ndarray, interlock: bool) -> tuple[np.ndarray, bool]:
+    """``applied`` through ``base.interlock`` when ``interlock`` (module docstring);
+    (the drive, whether the interlock changed it)."""
+    if not interlock:
+        return applied, False
+    out = np.asarray(base.interlock(applied), np.float64).reshape(applied.shape)
+    return out, bool(np.any(out != applied))
+
+
 def _augmented_box(obs_space: gym.spaces.Box, act_space: gym.spaces.Box) -> gym.spaces.Box:
     low = np.concatenate([np.asarray(obs_space.low, np.float32).ravel(),
                           np.asarray(act_space.low, np.float32).ravel()])
@@ -65,11 +91,12 @@ class ResidualEnv(gym.Wrapper):
     [obs, a_base] (module docstring).  ``info["base_action"]`` and ``info["applied_action"]``
     record each step's two actions."""
 
-    def __init__(self, env: gym.Env, base, scale: float = 0.25):
+    def __init__(self, env: gym.Env, base, scale: float = 0.25, interlock: bool = False):
         super().__init__(env)
         if not isinstance(env.action_space, gym.spaces.Box):
             raise ValueError(f"ResidualEnv needs a Box action space, not {env.action_space}")
         self.base, self.scale = base, _check_scale(scale)
+        self.interlock = _check_interlock(base, interlock)
         self.low = np.asarray(env.action_space.low, np.float64)     # actions in float64, as
         self.high = np.asarray(env.action_space.high, np.float64)   # the controllers give them
         self.observation_space = _augmented_box(env.observation_space, env.action_space)
@@ -90,8 +117,10 @@ class ResidualEnv(gym.Wrapper):
     def step(self, action):
         applied = np.clip(self.base_action + self.scale * np.asarray(action, np.float64),
                           self.low, self.high)
+        applied, locked = interlocked(self.base, applied, self.interlock)
         obs, reward, terminated, truncated, info = self.env.step(applied)
-        info = dict(info, base_action=self.base_action, applied_action=applied)
+        info = dict(info, base_action=self.base_action, applied_action=applied,
+                    interlocked=locked)
         return self._observe(obs, info), reward, terminated, truncated, info
 
 
@@ -106,10 +135,12 @@ class _AugmentedSpaces:
 class ResidualController:
     """A trained residual ``policy`` (a Controller on the augmented observation, e.g.
     :class:`vibrogym.control.SB3Policy`) on top of ``base`` (a Controller), as one
-    Controller: a = clip(a_base + scale * policy([obs, a_base]), low, high)."""
+    Controller: a = clip(a_base + scale * policy([obs, a_base]), low, high), then the
+    base's interlock when ``interlock``."""
 
-    def __init__(self, policy, base, scale: float):
+    def __init__(self, policy, base, scale: float, interlock: bool = False):
         self.policy, self.base, self.scale = policy, base, _check_scale(scale)
+        self.interlock = _check_interlock(base, interlock)
         self.low = self.high = None
 
     def reset(self, obs, info, env) -> None:
@@ -124,7 +155,9 @@ class ResidualController:
         res = np.asarray(self.policy.act(np.concatenate([np.asarray(obs, np.float32).ravel(),
                                                          base.astype(np.float32)]), info),
                          np.float64)
-        return np.clip(base + self.scale * res.reshape(base.shape), self.low, self.high)
+        applied = np.clip(base + self.scale * res.reshape(base.shape), self.low, self.high)
+        return interlocked(self.base, applied, self.interlock)[0]
 
     def __repr__(self) -> str:
-        return f"ResidualController({self.policy!r} on {self.base!r}, scale={self.scale:g})"
+        lock = ", interlock" if self.interlock else ""
+        return f"ResidualController({self.policy!r} on {self.base!r}, scale={self.scale:g}{lock})"

@@ -10,7 +10,8 @@
   held inside; the duty rises by at most ``du_max`` per interval (the tray's envelope
   builds up over tau = 2 m_t / c, 0.064 s) and the integral is frozen while it does
   (conditional integration: no start-up windup).  A measured amplitude above ``0.8 a_max``
-  cuts the duty at once.
+  cuts the duty at once; :meth:`ResonantCascade.interlock` keeps a layer on top (a
+  learned residual) from overriding that cut.
 * **Frequency loop (slow, phase-locked).**  f += -Kf (phi - pi / 2), phi the measured lag of
   the tray behind the force: it drives the phase to 90 deg, the loaded resonance, which
   moves with the bed's effective mass (amplitude-dependent), the stiffness drift and the
@@ -85,6 +86,8 @@ class ResonantCascade:
         self.f = self.f0
         self.duty = 0.0
         self.gain = 1.0
+        self.near_stroke = False
+        self.applied_duty = 0.0
 
     def _measure(self, obs, info) -> tuple[float, float, float, float]:
         """(V, V*, A, phi) in m/s, m, rad."""
@@ -131,7 +134,8 @@ class ResonantCascade:
             self.i_a += self.ki * ea / self.g0   # duty is rate-limited (the tray builds up)
         self.i_a = float(np.clip(self.i_a, -u_ff - p, 1.0 - u_ff - p))
         duty = float(np.clip(u_ff + p + self.i_a, 0.0, min(1.0, self.duty + self.du_max)))
-        if a > 0.8 * self.a_max:             # about to strike: cut at once, integral with it
+        self.near_stroke = a > min(self.a_safe, 0.8 * self.a_max)
+        if a > 0.8 * self.a_max:                     # about to strike: cut at once, integral with it
             duty = min(duty, self.duty * 0.7 * self.a_max / a)
             self.i_a = duty - u_ff - p
         # phase-locked frequency loop: lag -> pi / 2
@@ -143,6 +147,24 @@ class ResonantCascade:
         lo, hi = self.cfg.frequency_range
         return np.array([2.0 * duty - 1.0, 2.0 * (self.f - lo) / (hi - lo) - 1.0],
                         dtype=np.float32)
+
+
+    def interlock(self, action) -> np.ndarray:
+        """The over-stroke interlock for a layer on top of this controller (a residual,
+        ``agents/residual.py``): while the amplitude the last :meth:`act` measured is above
+        the cascade's own ceiling (``a_safe``, and at most the cut's 0.8 ``a_max``), the
+        duty applied is at most the cascade's, so no correction can drive the stroke
+        higher or override the cut; and the applied duty rises by at most ``du_max`` per
+        interval (the cascade's slew limit: the tray's envelope builds up over 0.064 s, so
+        a faster rise overshoots before a measured amplitude can show it)."""
+        action = np.array(action, dtype=np.float64)
+        duty = 0.5 * (action[0] + 1.0)
+        duty = min(duty, self.applied_duty + self.du_max)   # the cascade's own slew limit
+        if self.near_stroke:
+            duty = min(duty, self.duty)
+        self.applied_duty = duty
+        action[0] = 2.0 * duty - 1.0
+        return action
 
 
 def reference(env_id: str = "VibroResonantDrive-v0", difficulty=None, plant_split=None,

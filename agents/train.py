@@ -52,7 +52,9 @@ This module owns the training protocol of issue 16:
   curve gets a point at 0 steps) and ``--critic-burn-in N`` (SAC / TQC: for N env steps
   after ``learning_starts`` only the critics learn) are residual policy learning's start-up (Silver et al. 2018);
   with ``--use-sde-at-warmup`` the warm-up transitions are the base's own actions plus
-  the gSDE noise of the zero policy, not uniform residuals.
+  the gSDE noise of the zero policy, not uniform residuals.  ``--interlock``: the composed
+  drive passes the base's protective limits last (the resonant drive's over-stroke cut and
+  slew limit), in training and in the saved model's controller.
 * **Scale-out**: ``--seeds`` (``0,1,2`` or ``0:4``) trains one job per seed into
   ``OUT/seed_<k>`` on the Dask engine (:mod:`vibrogym.studies.engine`): ``--workers N``
   single-thread local processes (default all cores, 0 = one after the other in this
@@ -94,7 +96,7 @@ NOT_HYPERPARAMETERS = {"self", "policy", "env", "seed", "device", "verbose", "te
                        "rollout_buffer_class"}
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 # the off-policy start-up options (recorded in a run's settings only when set)
-COMMISSIONING = ("zero_init", "critic_burn_in")
+COMMISSIONING = ("zero_init", "critic_burn_in", "interlock")
 
 
 @dataclass
@@ -116,6 +118,8 @@ class TrainArgs:
     residual_scale: float = 0.25            # the residual's authority (fraction of the range)
     zero_init: bool = False                 # the layer of the action mean starts at 0, so
                                             # the untrained residual is exactly 0
+    interlock: bool = False                 # residual: the drive passes the base's
+                                            # interlock last (agents/residual.py)
     critic_burn_in: int = 0                 # sac / tqc: env steps after learning_starts with
                                             # the actor and entropy coefficient held
     policy: str = ""                        # "" = the YAML's (else the algo's default)
@@ -304,7 +308,7 @@ def _make_venv(args: TrainArgs, cfg: dict, monitor: Path):
             base = base_controller(args.env_id, args.residual, cfg["difficulty"],
                                    cfg["plant_split"])
             return ResidualEnv(gym.make(env_id, **cfg["env_kwargs"], **tasks), base,
-                               args.residual_scale)
+                               args.residual_scale, interlock=args.interlock)
         return VecMonitor(DummyVecEnv([one] * cfg["num_envs"]), filename=str(monitor))
     vec = gym.make_vec(env_id, num_envs=cfg["num_envs"], autoreset_mode="same_step",
                        **cfg["env_kwargs"], **tasks)
@@ -320,7 +324,7 @@ def _validation_policy(args: TrainArgs, cfg: dict, model, norm):
     from agents.residual import ResidualController, base_controller
     return ResidualController(policy, base_controller(args.env_id, args.residual,
                                                       cfg["difficulty"], cfg["plant_split"]),
-                              args.residual_scale)
+                              args.residual_scale, interlock=args.interlock)
 
 
 def _wrap(venv, cfg: dict, norm_path: Path | None = None):
@@ -487,6 +491,9 @@ def _burn_in_callback(args: TrainArgs, learning_starts: int):
 
 
 def _check_commissioning(args: TrainArgs) -> None:
+    if args.interlock and not args.residual:
+        raise ValueError("interlock = True is invalid without residual: the interlock sits "
+                         "after a residual's composed drive (agents/residual.py)")
     if args.critic_burn_in and args.algo not in ("sac", "tqc"):
         raise ValueError(f"critic_burn_in is invalid for algo = {args.algo!r}: an option of "
                          "the off-policy actor-critics sac and tqc (PPO's critic learns "
@@ -611,6 +618,7 @@ def train(args: TrainArgs) -> dict:
               "residual": args.residual or None,
               "residual_scale": args.residual_scale if args.residual else None,
               "zero_init": args.zero_init, "critic_burn_in": args.critic_burn_in,
+              "interlock": args.interlock,
               "normalize": cfg["normalize"], "hyperparams": cfg["hyperparams"],
               "hyperparams_file": cfg["hyperparams_file"], "timesteps": cfg["timesteps"],
               "env_steps": int(model.num_timesteps), "wall_s": wall,

@@ -79,7 +79,10 @@ def load_plan(path, quick: bool) -> dict:
     """The plan file (YAML): ``episodes``, ``splits``, ``tasks: {env_id: {difficulties,
     env_kwargs, constants, learners: {name: {timesteps, seeds, [algo], [hp], ...train
     flags}}}}`` (``algo`` defaults to the name; see :func:`learner_algo`);
-    ``--quick`` applies its ``quick`` section (tiny budgets and scenes)."""
+    ``--quick`` applies its ``quick`` section (tiny budgets and scenes).  An entry with
+    ``from: <entry>`` trains nothing: it evaluates that entry's models (its seeds unless it
+    names its own) loaded with the entry's ``load_learner`` options (``interlock``), as a
+    row of its own (e.g. a residual with the base's interlock after it)."""
     import yaml
     plan = yaml.safe_load(Path(path).read_text())
     if quick:
@@ -176,6 +179,8 @@ def train_jobs(plan: dict, runs: Path) -> list:
     for task, spec in plan["tasks"].items():
         for diff in spec.get("difficulties", [None]):
             for name, lp in spec["learners"].items():
+                if "from" in lp:                    # evaluation only (load_plan)
+                    continue
                 flags = {k: v for k, v in lp.items()
                          if k not in ("timesteps", "seeds", "algo", "commit")}
                 hp = flags.pop("hp", {})
@@ -191,6 +196,30 @@ def train_jobs(plan: dict, runs: Path) -> list:
                         plant_split="train", timesteps=steps, seed=int(seed), out=str(out),
                         env_kwargs=dict(spec.get("env_kwargs") or {}), hp=hp, **kwargs))
     return jobs
+
+
+FROM_OPTIONS = ("interlock",)     # the load_learner keywords a ``from`` entry may set
+
+
+def entry_source(spec: dict, name: str, entry: dict) -> tuple[str, tuple]:
+    """(the entry whose runs a learner entry evaluates, its load_learner options): itself
+    and none, or a ``from`` entry's source and options; bad ``from`` entries are a
+    ``ValueError`` naming the field."""
+    if "from" not in entry:
+        return name, ()
+    source = entry["from"]
+    if source not in spec["learners"] or "from" in spec["learners"][source]:
+        raise ValueError(f"learners.{name}.from = {source!r} is invalid: the name of a "
+                         f"trained entry of the same task ({', '.join(k for k, v in spec['learners'].items() if 'from' not in v)})")
+    extra = set(entry) - {"from", "seeds", *FROM_OPTIONS}
+    if extra:
+        raise ValueError(f"learners.{name} has {sorted(extra)}: an entry with 'from' only "
+                         f"evaluates, so it takes seeds and {', '.join(FROM_OPTIONS)}")
+    return source, tuple((k, entry[k]) for k in FROM_OPTIONS if k in entry)
+
+
+def _run_dir(model_dir: Path) -> Path:
+    return model_dir.parent if model_dir.name == "best" else model_dir
 
 
 def learner_algo(name: str, entry: dict) -> str:
@@ -227,6 +256,7 @@ class EvalJob:
     episodes: int
     env_kwargs: dict
     cache: str
+    options: tuple = ()       # load_learner keywords of a ``from`` entry, as (key, value)s
 
     def controller(self):
         import vibrogym.benchmark as B
@@ -236,7 +266,7 @@ class EvalJob:
             return B.constant_policy(self.param)
         if self.kind == "learner":
             from agents.learned import load_learner
-            return load_learner(self.param)[0]
+            return load_learner(self.param, **dict(self.options))[0]
         return make_controller(self.task, self.kind, self.difficulty, self.split)
 
 
@@ -276,10 +306,10 @@ def eval_jobs(plan: dict, runs: Path) -> list[EvalJob]:
         kw = dict(spec.get("env_kwargs") or {})
         for diff in spec.get("difficulties", [None]):
             for split in plan.get("splits", ["test_interp", "test_extrap"]):
-                def job(kind, name, param=None):
+                def job(kind, name, param=None, options=()):
                     cache = runs / "evals" / f"{task}__{diff}__{split}__{name.replace('/', '__')}.json"
                     return EvalJob(task, diff, split, kind, name, param, int(plan["episodes"]),
-                                   kw, str(cache))
+                                   kw, str(cache), options)
                 jobs.append(job("random", "random"))
                 jobs += [job("constant", f"constant[{i}]", a)
                          for i, a in enumerate(constants(task, spec))]
@@ -287,10 +317,11 @@ def eval_jobs(plan: dict, runs: Path) -> list[EvalJob]:
                     if make_controller(task, role, diff, split) is not None:
                         jobs.append(job(role, role))
                 for algo, lp in spec["learners"].items():
-                    for seed in lp["seeds"]:
-                        d = runs / task / str(diff) / algo / f"seed_{seed}"
+                    source, options = entry_source(spec, algo, lp)
+                    for seed in lp.get("seeds", spec["learners"][source]["seeds"]):
+                        d = runs / task / str(diff) / source / f"seed_{seed}"
                         model = d / "best" if (d / "best" / "model.zip").exists() else d
-                        jobs.append(job("learner", f"{algo}/seed_{seed}", str(model)))
+                        jobs.append(job("learner", f"{algo}/seed_{seed}", str(model), options))
     return jobs
 
 
@@ -373,8 +404,7 @@ def build_rows(plan: dict, evals: list[dict], runs: Path) -> list[dict]:
             if name == "best constant":
                 row["action"] = best_const["param"]
             if es[0]["kind"] == "learner":
-                recs = [json.loads((runs / task / str(diff) / e["name"].split("/")[0]
-                                    / e["name"].split("/")[1] / "train.json").read_text())
+                recs = [json.loads((_run_dir(Path(e["param"])) / "train.json").read_text())
                         for e in es]
                 row["env_steps"] = int(max(r["env_steps"] for r in recs))
                 row["wall_s"] = float(sum(r["wall_s"] for r in recs))
@@ -419,6 +449,8 @@ def plot_curves(plan: dict, runs: Path, path: Path) -> None:
     for (task, diff), (ax_s, ax_w) in zip(keys, axes):
         base = None     # a zero-initialised residual's 0-step point: the reference's return
         for algo, lp in plan["tasks"][task]["learners"].items():
+            if "from" in lp:        # the same runs as its source entry
+                continue
             curves = []
             for seed in lp["seeds"]:
                 f = runs / task / str(diff) / algo / f"seed_{seed}" / "train.json"
@@ -468,7 +500,7 @@ def commit_models(plan: dict, runs: Path, models: Path) -> list[str]:
     for task, spec in plan["tasks"].items():
         for diff in spec.get("difficulties", [None]):
             for algo, lp in spec["learners"].items():
-                if lp.get("commit", True) is False:
+                if lp.get("commit", True) is False or "from" in lp:
                     continue
                 best, best_ret = None, -np.inf
                 for seed in lp["seeds"]:

@@ -54,6 +54,10 @@ tasks:
                        seeds: [0], eval_episodes: 3, eval_every: 2000, zero_init: true,
                        critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+      # the same models with the reference's interlock after the learned layer (over-stroke
+      # cut and duty slew limit, agents/residual.py): evaluation only, no training
+      sac_residual_il: {from: sac_residual, interlock: true}
+      sac_residual_c_il: {from: sac_residual_c, interlock: true}
   # fourth run (2026-12-17, session 2): the three tasks that do not pass issue 15's gates,
   # one seed each of the residual SAC -- the recipe above (sac_residual) and the same with
   # residual policy learning's start-up (sac_residual_c: a zero-initialised actor output,

@@ -168,6 +168,55 @@ def test_zero_init_starts_an_on_policy_residual_at_the_reference(algo, tmp_path)
     assert first["env_steps"] == 0 and first["mean_return"] == ref.mean_return
 
 
+RESONANT_TINY = {"n_particles": 8, "stiffness_scale": 100.0, "control_interval": 0.05,
+                 "max_episode_steps": 40, "difficulty": "medium", "plant_split": "train"}
+
+
+@pytest.mark.parametrize("interlock", [True, False])
+def test_the_interlock_keeps_a_full_push_residual_from_striking(interlock):
+    """A residual of full authority that always pushes the duty to 1 strikes the resonant
+    tray within a few intervals; with the reference's interlock after it the applied duty
+    never exceeds the cascade's while the stroke is above its ceiling and rises by at most
+    du_max per interval, and the tray does not strike in 40 intervals (2 s)."""
+    from agents.open_loop import env_config
+    task = "VibroResonantDrive-v0"
+    base = base_controller(task, "reference", "medium", "train")
+    env = ResidualEnv(gym.make(f"vibrogym:{task}", **RESONANT_TINY), base, scale=2.0,
+                      interlock=interlock)
+    env.reset(seed=0)
+    a_max = env_config(env).task_options.a_max
+    prev, locked, struck = 0.0, 0, False
+    for k in range(40):
+        near, base_duty = base.near_stroke, 0.5 * (env.base_action[0] + 1.0)
+        _, _, term, trunc, info = env.step(np.array([1.0, 0.0], np.float32))
+        duty = 0.5 * (info["applied_action"][0] + 1.0)
+        locked += info["interlocked"]
+        if interlock:
+            assert duty <= prev + base.du_max + 1e-12
+            assert not near or duty <= base_duty + 1e-6    # the base acts in float32
+        else:
+            assert duty == 1.0 and not info["interlocked"]
+        prev = duty
+        if term:
+            struck = True
+            break
+        assert not trunc or k == 39
+    if interlock:
+        assert not struck and locked > 0 and info["amplitude"] < a_max
+    else:
+        assert struck                      # the test's push does strike without it
+
+
+def test_the_interlock_is_checked():
+    from agents.train import TrainArgs, train
+    with pytest.raises(ValueError, match="interlock = True is invalid for the base"):
+        ResidualEnv(_env(), base_controller(TASK, "reference"), scale=0.3, interlock=True)
+    with pytest.raises(ValueError, match="interlock = 1 is invalid"):
+        ResidualEnv(_env(), base_controller(TASK, "reference"), scale=0.3, interlock=1)
+    with pytest.raises(ValueError, match="interlock = True is invalid without residual"):
+        train(TrainArgs(algo="sac", env_id=TASK, timesteps=8, interlock=True))
+
+
 def test_commissioning_options_are_checked():
     from agents.train import TrainArgs, train
     with pytest.raises(ValueError, match="critic_burn_in is invalid for algo = 'ppo'"):

@@ -371,12 +371,41 @@ def test_every_plan_builds_its_training_jobs(plan_file):
         cfg = resolve(job)
         _check_commissioning(job)
         assert cfg["timesteps"] == job.timesteps and job.plant_split == "train"
+    assert L.eval_jobs(plan, Path("/nonexistent"))      # every ``from`` entry resolves
     for task, spec in plan["tasks"].items():
         env = gym.make(f"vibrogym:{task}")
         space = env.action_space
         env.close()
         for a in spec.get("constants") or []:
             assert space.contains(np.asarray(a, np.float32)), (plan_file, task, a)
+
+
+def test_a_from_entry_evaluates_another_entrys_models_with_its_options():
+    """``from`` entries train nothing; their evaluation jobs load the source entry's
+    models (its seeds) with the entry's load_learner options; a bad source or a training
+    field on such an entry is a ValueError naming it."""
+    import benchmarks.learners as L
+    spec = {"difficulties": ["medium"], "learners": {
+        "sac_residual": {"algo": "sac", "residual": "reference", "timesteps": 64,
+                         "seeds": [0, 1]},
+        "sac_residual_il": {"from": "sac_residual", "interlock": True}}}
+    plan = {"episodes": 1, "splits": ["test_interp"],
+            "tasks": {"VibroResonantDrive-v0": spec}}
+    runs = Path("/nonexistent")
+    assert [j.out for j in L.train_jobs(plan, runs)] == [
+        str(runs / "VibroResonantDrive-v0" / "medium" / "sac_residual" / f"seed_{k}")
+        for k in (0, 1)]
+    jobs = [j for j in L.eval_jobs(plan, runs) if j.name.startswith("sac_residual_il")]
+    assert [j.name for j in jobs] == ["sac_residual_il/seed_0", "sac_residual_il/seed_1"]
+    assert all(j.options == (("interlock", True),) and "/sac_residual/seed_" in j.param
+               and j.cache.endswith(f"sac_residual_il__seed_{k}.json")
+               for k, j in enumerate(jobs))
+    spec["learners"]["bad"] = {"from": "nope"}
+    with pytest.raises(ValueError, match="learners.bad.from = 'nope' is invalid"):
+        L.eval_jobs(plan, runs)
+    spec["learners"]["bad"] = {"from": "sac_residual", "timesteps": 10}
+    with pytest.raises(ValueError, match=r"learners.bad has \['timesteps'\]"):
+        L.eval_jobs(plan, runs)
 
 
 def test_the_full_plan_covers_every_task_and_algorithm():
