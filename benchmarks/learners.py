@@ -104,6 +104,8 @@ def load_plan(path, quick: bool) -> dict:
 def quick_entry(name: str, entry: dict, quick: dict) -> dict:
     """A learner entry at the quick section's budget: its ``train`` flags for the entry's
     name, else for its algorithm; their ``hp`` merged over the entry's."""
+    if "from" in entry:                  # evaluation only: its source's quick run
+        return {k: v for k, v in entry.items() if k != "seeds"}
     train = quick.get("train", {})
     flags = dict(train.get(name) or train.get(learner_algo(name, entry)) or {})
     out = dict(entry, timesteps=quick.get("timesteps", 128), seeds=[0])
