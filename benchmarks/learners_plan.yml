@@ -34,6 +34,8 @@ tasks:
       sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
                        seeds: [0, 1, 2], eval_every: 2000, zero_init: true, critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+      # the same models with the reference's interlock after the learned layer (no training)
+      sac_residual_c_il: {from: sac_residual_c, interlock: true}
   VibroFeedRate-v0:
     difficulties: [medium]
     learners:

@@ -88,10 +88,24 @@ tasks:
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
                      seeds: [0], eval_episodes: 2, eval_every: 2500, commit: false,
                      hp: {gradient_steps: 8, learning_starts: 1000}}
+      # commit: false since the fifth run -- the from-scratch SAC below is the task's SAC
+      # model (best validation -189.0 against the untrained residual's -291.1)
       sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 4000,
                        seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
-                       critic_burn_in: 2000,
+                       critic_burn_in: 2000, commit: false,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+      # fifth run (2026-12-17, session 3): from scratch (agents/hyperparams/*.yml defaults:
+      # 8 envs of the native vector env, gSDE for SAC), and a residual with memory -- an
+      # LSTM policy (RecurrentPPO) on the reference, zero-initialised action mean
+      sac: {timesteps: 12000, seeds: [0, 1, 2], eval_episodes: 2, eval_every: 3000}
+      ppo: {timesteps: 16000, seeds: [0], eval_episodes: 2, eval_every: 3000}
+      recurrentppo_residual: {algo: recurrentppo, residual: reference, residual_scale: 0.25,
+                              timesteps: 20000, seeds: [0], eval_episodes: 2, eval_every: 4000,
+                              zero_init: true, checkpoint_every: 4000,
+                              hp: {n_steps: 128, batch_size: 256, n_epochs: 10,
+                                   policy_kwargs: {log_std_init: -1.5, lstm_hidden_size: 64,
+                                                   n_lstm_layers: 1, enable_critic_lstm: true,
+                                                   net_arch: [64]}}}
   VibroDosing-v0:
     difficulties: [medium]
     constants: [[-0.75, 0.5]]         # 0.055 mm at 100 Hz: the gates' best constant
@@ -100,6 +114,9 @@ tasks:
                        seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
                        critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+      # fifth run: from scratch; commit: false -- the residual above stays the task's SAC
+      # model (best validation -43.1 against -232.1)
+      sac: {timesteps: 12000, seeds: [0], eval_episodes: 2, eval_every: 3000, commit: false}
 quick:
   tasks: [VibroConveyor-v0]
   episodes: 1
