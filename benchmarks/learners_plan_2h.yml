@@ -110,8 +110,9 @@ tasks:
     difficulties: [medium]
     constants: [[-0.75, 0.5]]         # 0.055 mm at 100 Hz: the gates' best constant
     learners:
+      # seeds 1 and 2: fifth run (the protocol's 3 seeds for the task's best learner)
       sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
-                       seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
+                       seeds: [0, 1, 2], eval_episodes: 2, eval_every: 2000, zero_init: true,
                        critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
       # fifth run: from scratch; commit: false -- the residual above stays the task's SAC
