@@ -115,8 +115,12 @@ def load_learner(model_dir, interlock: bool | None = None) -> tuple[LearnedPolic
             base = base_controller(record["env_id"], record["residual"],
                                    record.get("difficulty"), record.get("plant_split"))
             lock = bool(record.get("interlock", False)) if interlock is None else interlock
+            history = None
+            if record.get("history"):       # lagged differences (agents/history.py)
+                from agents.history import LagDeltas
+                history = LagDeltas(**record["history"])
             return ResidualController(policy, base, record.get("residual_scale"),
-                                      interlock=lock), record
+                                      interlock=lock, history=history), record
         except (ValueError, NotImplementedError) as exc:
             raise LearnerError(f"the residual model {zip_path} cannot get its base "
                                f"controller: {_one_line(exc)}") from None

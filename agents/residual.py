@@ -125,10 +125,14 @@ class ResidualEnv(gym.Wrapper):
 
 
 class _AugmentedSpaces:
-    """What :meth:`vibrogym.control.SB3Policy.reset` checks: the residual env's spaces."""
+    """What :meth:`vibrogym.control.SB3Policy.reset` checks: the residual env's spaces
+    (with ``history``'s features appended when there is one)."""
 
-    def __init__(self, env, scale_space):
+    def __init__(self, env, scale_space, history=None):
         self.observation_space = _augmented_box(env.observation_space, env.action_space)
+        if history is not None:
+            from agents.history import extended_box
+            self.observation_space = extended_box(self.observation_space, history.size)
         self.action_space = scale_space
 
 
@@ -136,11 +140,14 @@ class ResidualController:
     """A trained residual ``policy`` (a Controller on the augmented observation, e.g.
     :class:`vibrogym.control.SB3Policy`) on top of ``base`` (a Controller), as one
     Controller: a = clip(a_base + scale * policy([obs, a_base]), low, high), then the
-    base's interlock when ``interlock``."""
+    base's interlock when ``interlock``.  ``history`` (an ``agents.history.LagDeltas``, or
+    None): its features are appended to [obs, a_base], as ``agents.history.HistoryEnv``
+    appends them in training."""
 
-    def __init__(self, policy, base, scale: float, interlock: bool = False):
+    def __init__(self, policy, base, scale: float, interlock: bool = False, history=None):
         self.policy, self.base, self.scale = policy, base, _check_scale(scale)
         self.interlock = _check_interlock(base, interlock)
+        self.history = history
         self.low = self.high = None
 
     def reset(self, obs, info, env) -> None:
@@ -148,16 +155,21 @@ class ResidualController:
         self.high = np.asarray(env.action_space.high, np.float64)
         self.base.reset(obs, info, env)
         box = gym.spaces.Box(-1.0, 1.0, env.action_space.shape, np.float32)
-        self.policy.reset(obs, info, _AugmentedSpaces(env, box))
+        if self.history is not None:
+            self.history.bind(env.unwrapped.obs_names).reset(obs)
+        self.policy.reset(obs, info, _AugmentedSpaces(env, box, self.history))
 
     def act(self, obs, info):
         base = np.clip(np.asarray(self.base.act(obs, info), np.float64), self.low, self.high)
-        res = np.asarray(self.policy.act(np.concatenate([np.asarray(obs, np.float32).ravel(),
-                                                         base.astype(np.float32)]), info),
-                         np.float64)
+        seen = np.concatenate([np.asarray(obs, np.float32).ravel(), base.astype(np.float32)])
+        if self.history is not None:
+            seen = np.concatenate([seen, self.history(seen)])
+        res = np.asarray(self.policy.act(seen, info), np.float64)
         applied = np.clip(base + self.scale * res.reshape(base.shape), self.low, self.high)
         return interlocked(self.base, applied, self.interlock)[0]
 
     def __repr__(self) -> str:
         lock = ", interlock" if self.interlock else ""
-        return f"ResidualController({self.policy!r} on {self.base!r}, scale={self.scale:g}{lock})"
+        hist = f", {self.history!r}" if self.history is not None else ""
+        return (f"ResidualController({self.policy!r} on {self.base!r}, scale={self.scale:g}"
+                f"{lock}{hist})")

@@ -55,6 +55,9 @@ This module owns the training protocol of issue 16:
   the gSDE noise of the zero policy, not uniform residuals.  ``--interlock``: the composed
   drive passes the base's protective limits last (the resonant drive's over-stroke cut and
   slew limit), in training and in the saved model's controller.
+  ``--history-channels a,b --history-lags 10,30,60``: the residual also observes the
+  named entries' differences over those lags (``agents/history.py``: a strided history
+  for slow dynamics, e.g. a surge supply rate from the hopper level and the scale).
 * **Scale-out**: ``--seeds`` (``0,1,2`` or ``0:4``) trains one job per seed into
   ``OUT/seed_<k>`` on the Dask engine (:mod:`vibrogym.studies.engine`): ``--workers N``
   single-thread local processes (default all cores, 0 = one after the other in this
@@ -120,6 +123,10 @@ class TrainArgs:
                                             # the untrained residual is exactly 0
     interlock: bool = False                 # residual: the drive passes the base's
                                             # interlock last (agents/residual.py)
+    history_channels: str = ""              # residual: observation entries whose lagged
+                                            # differences are appended (agents/history.py),
+                                            # e.g. hopper_level,scale_history_9
+    history_lags: str = ""                  # their lags in control intervals, e.g. 10,30,60
     critic_burn_in: int = 0                 # sac / tqc: env steps after learning_starts with
                                             # the actor and entropy coefficient held
     policy: str = ""                        # "" = the YAML's (else the algo's default)
@@ -302,13 +309,17 @@ def _make_venv(args: TrainArgs, cfg: dict, monitor: Path):
         tasks["difficulty"] = cfg["difficulty"]
     env_id = f"vibrogym:{args.env_id.split(':')[-1]}"
     if args.residual:
+        from agents.history import HistoryEnv, LagDeltas, history_spec
         from agents.residual import ResidualEnv, base_controller
+
+        spec = history_spec(args.history_channels, args.history_lags)
 
         def one():
             base = base_controller(args.env_id, args.residual, cfg["difficulty"],
                                    cfg["plant_split"])
-            return ResidualEnv(gym.make(env_id, **cfg["env_kwargs"], **tasks), base,
-                               args.residual_scale, interlock=args.interlock)
+            env = ResidualEnv(gym.make(env_id, **cfg["env_kwargs"], **tasks), base,
+                              args.residual_scale, interlock=args.interlock)
+            return env if spec is None else HistoryEnv(env, LagDeltas(**spec))
         return VecMonitor(DummyVecEnv([one] * cfg["num_envs"]), filename=str(monitor))
     vec = gym.make_vec(env_id, num_envs=cfg["num_envs"], autoreset_mode="same_step",
                        **cfg["env_kwargs"], **tasks)
@@ -321,10 +332,13 @@ def _validation_policy(args: TrainArgs, cfg: dict, model, norm):
                            recurrent=args.algo == "recurrentppo")
     if not args.residual:
         return policy
+    from agents.history import LagDeltas, history_spec
     from agents.residual import ResidualController, base_controller
+    spec = history_spec(args.history_channels, args.history_lags)
     return ResidualController(policy, base_controller(args.env_id, args.residual,
                                                       cfg["difficulty"], cfg["plant_split"]),
-                              args.residual_scale, interlock=args.interlock)
+                              args.residual_scale, interlock=args.interlock,
+                              history=None if spec is None else LagDeltas(**spec))
 
 
 def _wrap(venv, cfg: dict, norm_path: Path | None = None):
@@ -494,6 +508,12 @@ def _check_commissioning(args: TrainArgs) -> None:
     if args.interlock and not args.residual:
         raise ValueError("interlock = True is invalid without residual: the interlock sits "
                          "after a residual's composed drive (agents/residual.py)")
+    from agents.history import history_spec
+    if history_spec(args.history_channels, args.history_lags) and not args.residual:
+        raise ValueError("history_channels = "
+                         f"{args.history_channels!r} is invalid without residual: the "
+                         "history features are built for the residual's single envs "
+                         "(agents/history.py); stack frames with --frame-stack otherwise")
     if args.critic_burn_in and args.algo not in ("sac", "tqc"):
         raise ValueError(f"critic_burn_in is invalid for algo = {args.algo!r}: an option of "
                          "the off-policy actor-critics sac and tqc (PPO's critic learns "
@@ -532,7 +552,13 @@ def run_settings(args: TrainArgs, cfg: dict) -> dict:
         "frame_stack": cfg["frame_stack"], "normalize": cfg["normalize"],
         "hyperparams": cfg["hyperparams"], "residual": args.residual or None,
         "residual_scale": args.residual_scale if args.residual else None,
-        **{k: getattr(args, k) for k in COMMISSIONING if getattr(args, k)}}))
+        **{k: getattr(args, k) for k in COMMISSIONING if getattr(args, k)},
+        **({"history": _history(args)} if _history(args) else {})}))
+
+
+def _history(args: TrainArgs) -> dict | None:
+    from agents.history import history_spec
+    return history_spec(args.history_channels, args.history_lags)
 
 
 def _same_settings(saved, settings: dict, where: Path) -> None:
@@ -618,7 +644,7 @@ def train(args: TrainArgs) -> dict:
               "residual": args.residual or None,
               "residual_scale": args.residual_scale if args.residual else None,
               "zero_init": args.zero_init, "critic_burn_in": args.critic_burn_in,
-              "interlock": args.interlock,
+              "interlock": args.interlock, "history": _history(args),
               "normalize": cfg["normalize"], "hyperparams": cfg["hyperparams"],
               "hyperparams_file": cfg["hyperparams_file"], "timesteps": cfg["timesteps"],
               "env_steps": int(model.num_timesteps), "wall_s": wall,

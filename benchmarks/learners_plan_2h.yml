@@ -79,6 +79,14 @@ tasks:
                        commit: false,
                        critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+      # sixth run (2026-12-17, session 4): one seed of each remaining algorithm from scratch
+      # (the protocol's "at least 1 for every other (task, algorithm)"), 8 k env steps,
+      # 1 validation episode per curve point; PPO / RecurrentPPO with 128-step rollouts
+      # (8 updates of 8 x 128)
+      tqc: {timesteps: 8000, seeds: [0], eval_episodes: 1, eval_every: 2000}
+      ppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048, hp: {n_steps: 128}}
+      recurrentppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048,
+                     hp: {n_steps: 128}}
   VibroSurge-v0:
     difficulties: [medium]
     constants: [[-0.630, 0.5]]        # 1.15 Q_nom (0.072 mm at 100 Hz): the gates' best
@@ -106,6 +114,19 @@ tasks:
                                    policy_kwargs: {log_std_init: -1.5, lstm_hidden_size: 64,
                                                    n_lstm_layers: 1, enable_critic_lstm: true,
                                                    net_arch: [64]}}}
+      # sixth run: TQC and RecurrentPPO from scratch (as the feed-rate entries above), and
+      # a residual that sees a strided history (agents/history.py): the hopper level's and
+      # the scale reading's differences over 1, 3 and 6 s, from which the unobserved supply
+      # rate follows by mass balance; authority 0.5 (a supply at 2.5 Q_nom needs about
+      # +0.05 mm over the reference's set-level drive, 0.36 of the action's half-range)
+      tqc: {timesteps: 8000, seeds: [0], eval_episodes: 1, eval_every: 2000}
+      recurrentppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048,
+                     hp: {n_steps: 128}}
+      sac_residual_h: {algo: sac, residual: reference, residual_scale: 0.5, timesteps: 12000,
+                       seeds: [0], eval_episodes: 2, eval_every: 3000, zero_init: true,
+                       critic_burn_in: 2000, checkpoint_every: 3000,
+                       history_channels: "hopper_level,scale_history_9", history_lags: "10,30,60",
+                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
   VibroDosing-v0:
     difficulties: [medium]
     constants: [[-0.75, 0.5]]         # 0.055 mm at 100 Hz: the gates' best constant
@@ -118,6 +139,11 @@ tasks:
       # fifth run: from scratch; commit: false -- the residual above stays the task's SAC
       # model (best validation -43.1 against -232.1)
       sac: {timesteps: 12000, seeds: [0], eval_episodes: 2, eval_every: 3000, commit: false}
+      # sixth run: the remaining algorithms from scratch (as the feed-rate entries)
+      tqc: {timesteps: 8000, seeds: [0], eval_episodes: 1, eval_every: 2000}
+      ppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048, hp: {n_steps: 128}}
+      recurrentppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048,
+                     hp: {n_steps: 128}}
 quick:
   tasks: [VibroConveyor-v0]
   episodes: 1
