@@ -12,11 +12,9 @@ if str(ROOT) not in sys.path:
 
 from agents.history import HistoryEnv, LagDeltas, history_spec  # noqa: E402
 from agents.residual import ResidualController, ResidualEnv, base_controller  # noqa: E402
+from test_residual import TASK, TINY  # noqa: E402  (the residual tests' tiny entry task)
 from vibrogym.control import CallablePolicy, run_episode  # noqa: E402
 
-TINY = {"n_particles": 8, "stiffness_scale": 100.0, "control_interval": 0.02,
-        "max_episode_steps": 6}
-TASK = "VibroConveyor-v0"
 CHANNELS = ["conveying_velocity", "height"]
 
 
