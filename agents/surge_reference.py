@@ -13,6 +13,9 @@
   (a constant of the task).  Q_cmd maps to the amplitude at 100 Hz by :data:`FLOW_MAP`, the
   surge scene's measured steady flow (nominal plant, docs/tasks.md); no integral action:
   the level absorbs the flow map's error on another plant.
+* :class:`SurgeLevelPFF` -- a comparison, not the reference: the P law plus a feed-forward
+  of the observation's upstream rate signal ``supply_rate`` (c_meas - 1, noisy and late),
+  Q_cmd = Q_nom (1 + (c_meas - 1) + (L_f - L_sp) / D_max).
 * :class:`SurgeOracle` -- the same controller given what no plant measures: the **true
   level** (``env.unwrapped.sim.hopper_level``, no noise, lag or filter) and the **true
   supply rate** Q_in(t) (``env.unwrapped.task.supply_rate``) as its feed-forward in place
@@ -37,7 +40,7 @@ import numpy as np
 
 from agents.open_loop import drive_to_action, env_config
 
-__all__ = ["SurgeLevelP", "SurgeOracle", "FLOW_MAP", "CONSTANTS", "flow_to_amplitude",
+__all__ = ["SurgeLevelP", "SurgeLevelPFF", "SurgeOracle", "FLOW_MAP", "CONSTANTS", "flow_to_amplitude",
            "constant_actions", "make_reference", "make_oracle", "spec", "TASK_ENTRY"]
 
 # envs/surge.toml (fast preset, nominal plant p = 0.81), 100 Hz, 30 deg: steady discharge
@@ -122,6 +125,33 @@ class SurgeLevelP(_SurgeBase):
         w = 1.0 - math.exp(-self.dt / self.filter_tau) if self.filter_tau > 0 else 1.0
         self.level += w * (measured - self.level)
         q = self.q_nom * (1.0 + (self.level - self.level_sp) / max(self.d_max, 1.0))
+        return self._action(q)
+
+
+class SurgeLevelPFF(SurgeLevelP):
+    """The reference plus a feed-forward of the upstream rate signal: Q_cmd = (the P law's
+    Q_cmd) + (c_meas - 1) Q_nom, with c_meas - 1 the sensor observation's ``supply_rate``
+    entry.  The classical answer to a measured disturbance (not the task's reference, which
+    is P-only as the research note's T4 baseline): a comparison row that says how much of a
+    learner's gain a textbook feed-forward gets too (docs/tasks.md)."""
+
+    def __repr__(self) -> str:
+        return f"SurgeLevelPFF(filter_tau={self.filter_tau:g}, gain_dump={self.gain_dump})"
+
+    def reset(self, obs, info, env) -> None:
+        super().reset(obs, info, env)
+        if self.cfg.obs_mode != "sensors":
+            raise ValueError("SurgeLevelPFF reads the supply_rate entry: obs_mode='sensors'")
+        self.i_supply = list(self.u.obs_names).index("supply_rate")
+
+    def act(self, obs, info) -> np.ndarray:
+        if self.env is None:
+            raise RuntimeError("SurgeLevelPFF.act() called before reset(obs, info, env)")
+        measured = float(obs[self.i_level]) * self.capacity
+        w = 1.0 - math.exp(-self.dt / self.filter_tau) if self.filter_tau > 0 else 1.0
+        self.level += w * (measured - self.level)
+        q = self.q_nom * (1.0 + float(obs[self.i_supply])
+                          + (self.level - self.level_sp) / max(self.d_max, 1.0))
         return self._action(q)
 
 

@@ -21,7 +21,9 @@ seed 0: reset seeds 10 000 + k, the held-out piles of ``RESET_OPTIONS``), ``epis
 episodes: random (:func:`vibrogym.benchmark.random_policy`, seed 0), the best constant
 (the plan's / registry's constant actions, each evaluated, the highest mean return on the
 same split kept: an upper bound of a constant policy), the reference and the oracle of
-``agents/task_controllers.py`` (when it has them), and each learner's seeds.
+``agents/task_controllers.py`` (when it has them), the task's ``comparisons`` (plan key:
+name -> ``"module:Class"``, a controller built without arguments, e.g. a classical
+feed-forward beside the reference), and each learner's seeds.
 
 **Score and statistics.**  Episode scores ``100 (R - J_random) / (J_ref - J_random)``
 with ``(J_ref, J_random)`` = :data:`vibrogym.benchmark.REFERENCES` for the (task,
@@ -48,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib
 import json
 import os
 import shutil
@@ -269,6 +272,9 @@ class EvalJob:
         if self.kind == "learner":
             from agents.learned import load_learner
             return load_learner(self.param, **dict(self.options))[0]
+        if self.kind == "comparison":            # "module:Class", built without arguments
+            module, name = self.param.split(":")
+            return getattr(importlib.import_module(module), name)()
         return make_controller(self.task, self.kind, self.difficulty, self.split)
 
 
@@ -318,6 +324,8 @@ def eval_jobs(plan: dict, runs: Path) -> list[EvalJob]:
                 for role in ("reference", "oracle"):
                     if make_controller(task, role, diff, split) is not None:
                         jobs.append(job(role, role))
+                jobs += [job("comparison", name, path)
+                         for name, path in (spec.get("comparisons") or {}).items()]
                 for algo, lp in spec["learners"].items():
                     source, options = entry_source(spec, algo, lp)
                     for seed in lp.get("seeds", spec["learners"][source]["seeds"]):
@@ -345,9 +353,15 @@ def finished(model_dir: Path) -> bool:
 
 
 def _reference_pair(evals: list[dict]) -> tuple[tuple | None, str]:
-    reg = next((e["registered_reference"] for e in evals if e["registered_reference"]), None)
+    """(J_ref, J_random) of one (task, difficulty, split) and where it comes from: the
+    registry's *current* entry when the evaluations ran at the env's defaults (so a
+    re-measured reference re-scores cached evaluations), else this run's rows."""
+    reg = next((e for e in evals if e["registered_reference"]), None)
     if reg is not None:
-        return tuple(reg), "vibrogym.benchmark.REFERENCES"
+        from vibrogym.benchmark import REFERENCES
+        now = REFERENCES.get((reg["task"], reg["difficulty"], reg["split"]),
+                             reg["registered_reference"])
+        return tuple(now), "vibrogym.benchmark.REFERENCES"
     by = {e["name"]: e for e in evals}
     if "reference" in by and "random" in by:
         j_ref, j_rand = np.mean(by["reference"]["returns"]), np.mean(by["random"]["returns"])

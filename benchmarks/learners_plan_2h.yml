@@ -90,58 +90,26 @@ tasks:
   VibroSurge-v0:
     difficulties: [medium]
     constants: [[-0.630, 0.5]]        # 1.15 Q_nom (0.072 mm at 100 Hz): the gates' best
+    # the textbook feed-forward of the upstream rate signal on the reference (docs/tasks.md)
+    comparisons: {feedforward: "agents.surge_reference:SurgeLevelPFF"}
     learners:
-      # commit: false -- the start-up recipe's model (the untrained residual: -291.1 on
-      # validation against -321.6) is the task's residual SAC
-      sac_residual: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 10000,
-                     seeds: [0], eval_episodes: 2, eval_every: 2500, commit: false,
-                     hp: {gradient_steps: 8, learning_starts: 1000}}
-      # commit: false since the fifth run -- the from-scratch SAC below is the task's SAC
-      # model (best validation -189.0 against the untrained residual's -291.1)
-      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 4000,
-                       seeds: [0], eval_episodes: 2, eval_every: 2000, zero_init: true,
-                       critic_burn_in: 2000, commit: false,
-                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
-      # fifth run (2026-12-17, session 3): from scratch (agents/hyperparams/*.yml defaults:
-      # 8 envs of the native vector env, gSDE for SAC), and a residual with memory -- an
-      # LSTM policy (RecurrentPPO) on the reference, zero-initialised action mean
-      sac: {timesteps: 12000, seeds: [0, 1, 2], eval_episodes: 2, eval_every: 3000}
-      ppo: {timesteps: 16000, seeds: [0], eval_episodes: 2, eval_every: 3000}
-      recurrentppo_residual: {algo: recurrentppo, residual: reference, residual_scale: 0.25,
-                              timesteps: 20000, seeds: [0], eval_episodes: 2, eval_every: 4000,
-                              zero_init: true, checkpoint_every: 4000,
-                              hp: {n_steps: 128, batch_size: 256, n_epochs: 10,
-                                   policy_kwargs: {log_std_init: -1.5, lstm_hidden_size: 64,
-                                                   n_lstm_layers: 1, enable_critic_lstm: true,
-                                                   net_arch: [64]}}}
-      # sixth run: TQC from scratch (as the feed-rate entries above; RecurrentPPO from
-      # scratch was planned and not run: the LSTM residual above is the task's RecurrentPPO), and
-      # a residual that sees a strided history (agents/history.py): the hopper level's and
-      # the scale reading's differences over 1, 3 and 6 s, from which the unobserved supply
-      # rate follows by mass balance; authority 0.5 (a supply at 2.5 Q_nom needs about
-      # +0.05 mm over the reference's set-level drive, 0.36 of the action's half-range)
-      tqc: {timesteps: 8000, seeds: [0], eval_episodes: 1, eval_every: 2000}
-      # not finished: stopped at 9 k env steps (validation -446.0 / -385.8 at 6 k / 9 k
-      # against the reference's -291.1; its best point is the untrained residual) to give
-      # its core to the entry below; resumable from its checkpoint
-      sac_residual_h: {algo: sac, residual: reference, residual_scale: 0.5, timesteps: 12000,
-                       seeds: [0], eval_episodes: 2, eval_every: 3000, zero_init: true,
-                       critic_burn_in: 2000, checkpoint_every: 3000, commit: false,
-                       history_channels: "hopper_level,scale_history_9", history_lags: "10,30,60",
-                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
-      # the same with the entropy coefficient starting at 0.01 instead of 1: a surge step's
-      # reward is about -0.25, so at 1 the entropy bonus outweighs it and the actor, freed
-      # after the burn-in, follows the noise (the entry above).  Seeds 1 and 2 were started
-      # and stopped at 6 k (validation -297.4 / -380.2) once seed 0 lost on test_interp;
-      # commit: false (the from-scratch SAC is better on validation, -169.7 against -242.7)
-      sac_residual_h_lowent: {algo: sac, residual: reference, residual_scale: 0.5,
-                              timesteps: 12000, seeds: [0], eval_episodes: 2, commit: false,
-                              eval_every: 3000, zero_init: true, critic_burn_in: 2000,
-                              checkpoint_every: 3000,
-                              history_channels: "hopper_level,scale_history_9",
-                              history_lags: "10,30,60",
-                              hp: {gradient_steps: 8, learning_starts: 1000,
-                                   use_sde_at_warmup: true, ent_coef: auto_0.01}}
+      # seventh run (2026-12-18): the observation has the upstream rate signal (supply_rate,
+      # docs/tasks.md); every earlier surge learner (fifth and sixth runs: SAC, TQC and PPO
+      # from scratch, the LSTM residual, residuals with and without a strided history --
+      # all below or tied with the reference) trained on the observation without it and is
+      # withdrawn (docs/benchmark.md keeps their numbers).  Residual SAC on the reference:
+      # authority 0.5 (a supply at 2.5 Q_nom needs about +0.05 mm, 0.36 of the action's
+      # half-range), zero-initialised, critic burn-in, entropy coefficient from 0.01 (a
+      # surge step's reward is about -0.25: from 1 the entropy bonus outweighs it)
+      sac_residual: {algo: sac, residual: reference, residual_scale: 0.5, timesteps: 12000,
+                     seeds: [0, 1, 2], eval_episodes: 3, eval_every: 3000, zero_init: true,
+                     critic_burn_in: 2000, checkpoint_every: 3000,
+                     hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true,
+                          ent_coef: auto_0.01}}
+      # from scratch, as on feed rate and dosing (8 k env steps, 128-step rollouts)
+      ppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048, hp: {n_steps: 128}}
+      recurrentppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048,
+                     hp: {n_steps: 128}}
   VibroDosing-v0:
     difficulties: [medium]
     constants: [[-0.75, 0.5]]         # 0.055 mm at 100 Hz: the gates' best constant

@@ -4,7 +4,10 @@ The hopper is an integrator of the dumps (spill above the capacity), the output 
 commanded flow times a plant gain U(0.9, 1.1) (the flow map's error on another plant),
 0.3 s of transport delay and 1.1 particles/s of 1 s-window noise (what the DEM feeder
 shows, docs/tasks.md), the reward the task's.  The random policy draws amplitude and
-frequency uniformly and gets the flow map's flow at the amplitude a f / 100 Hz.  It runs
+frequency uniformly and gets the flow map's flow at the amplitude a f / 100 Hz.  The last
+table asks what a causal controller can gain over the reference: given the true level,
+with a nonlinear gain, with an inflow estimated from the level by mass balance, and with
+the upstream rate signal (``supply_rate``) as a feed-forward.  It runs
 the gates' controllers on 30 seeds per design in seconds, where the DEM costs about a
 CPU-minute per episode; docs/tasks.md quotes its tables.
 
@@ -100,15 +103,66 @@ def oracle(t, lm, L, s, p):             # SurgeOracle: true level, true supply r
     return p["qin"] + (L - p["C"] / 2) / 10.0
 
 
+def true_level(t, lm, L, s, p):         # the reference given the true level (no sensor, no filter)
+    return p["qn"] * (1 + (L - p["C"] / 2) / p["dmax"])
+
+
+def asymmetric(t, lm, L, s, p):         # the reference with a 1.4x gain above the set level
+    lf = s.get("lf", lm) + (1 - np.exp(-p["dt"] / 0.5)) * (lm - s.get("lf", lm))
+    s["lf"] = lf
+    e = lf - p["C"] / 2
+    return p["qn"] * (1 + e / (p["dmax"] * (0.7 if e > 0 else 1.0)))
+
+
+def mass_balance_ff(window_s=5.0, weight=0.5):
+    """The reference plus a feed-forward of the inflow estimated from the measured level
+    by mass balance over ``window_s`` (dL/dt + the commanded outflow), ``weight`` of it."""
+    def pol(t, lm, L, s, p):
+        q_ref = reference(t, lm, L, s, p)
+        hist = s.setdefault("h", [])
+        hist.append((lm, s.get("q", p["qn"])))
+        n = int(round(window_s / p["dt"]))
+        del hist[:-n]
+        est = ((hist[-1][0] - hist[0][0]) / (len(hist) * p["dt"]) + np.mean([h[1] for h in hist])
+               if len(hist) == n else p["qn"])
+        s["q"] = q = max(q_ref + weight * (est - p["qn"]), 0.0)
+        return q
+    return pol
+
+
+def signal_ff(noise=0.1, delay_s=1.0):
+    """The reference plus a feed-forward of the upstream rate signal (SurgeConfig.supply_*):
+    the supply-rate factor ``delay_s`` late with additive noise ``noise`` (units of Q_nom)."""
+    def pol(t, lm, L, s, p):
+        q_ref = reference(t, lm, L, s, p)
+        hist = s.setdefault("c", [])
+        hist.append(p["qin"] / p["qn"])
+        c = hist[max(0, len(hist) - 1 - int(round(delay_s / p["dt"])))] + p["rng"].normal(0, noise)
+        return q_ref + (c - 1.0) * p["qn"]
+    return pol
+
+
 POLICIES = [("random", random_drive), ("constant 1.0", constant(1.0)),
             ("constant 1.15", constant(1.15)), ("constant 1.3", constant(1.3)),
             ("reference", reference), ("oracle", oracle)]
 
 
-def gates(n=30, **design):
-    res = {name: np.array([episode(pol, s, **design) for s in range(n)]) for name, pol in POLICIES}
+CAUSAL = [("random", random_drive), ("reference", reference), ("oracle", oracle),
+          ("true level", true_level), ("asymmetric gain", asymmetric),
+          ("mass-balance ff 5 s x0.5", mass_balance_ff(5.0, 0.5)),
+          ("mass-balance ff 5 s x1", mass_balance_ff(5.0, 1.0)),
+          ("signal ff (easy: 0.05, 0.5 s)", signal_ff(0.05, 0.5)),
+          ("signal ff (medium: 0.1, 1 s)", signal_ff(0.1, 1.0)),
+          ("signal ff (hard: 0.2, 2 s)", signal_ff(0.2, 2.0))]
+
+
+def gates(n=30, policies=None, **design):
+    res = {name: np.array([episode(pol, s, **design) for s in range(n)])
+           for name, pol in (policies or POLICIES)}
     jr, jref = res["random"][:, 0].mean(), res["reference"][:, 0].mean()
-    cells = [f"{name} {v[:, 0].mean():.0f} +- {v[:, 0].std():.0f} (S {100 * (v[:, 0].mean() - jr) / (jref - jr):.0f})"
+    ref = res["reference"][:, 0]
+    cells = [f"{name} {v[:, 0].mean():.0f} +- {v[:, 0].std():.0f} (S {100 * (v[:, 0].mean() - jr) / (jref - jr):.0f}"
+             f"; paired {np.mean(v[:, 0] - ref):+.0f} +- {np.std(v[:, 0] - ref) / np.sqrt(n):.0f})"
              for name, v in res.items()]
     print(design, "; ".join(cells), flush=True)
 
@@ -120,3 +174,7 @@ if __name__ == "__main__":
     gates(ratio=3.0)
     gates(ratio=2.5, strata=3)                 # each episode visits low, middle and high rates
     gates(ratio=3.0, strata=3)
+    # what a causal controller can gain over the reference, without and with the upstream
+    # rate signal (the shipped medium; "paired": mean return difference from the reference
+    # on the same episodes +- its standard error)
+    gates(ratio=2.5, policies=CAUSAL)

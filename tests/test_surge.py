@@ -10,7 +10,7 @@ import vibrogym  # noqa: F401  (registers the ids)
 from conftest import checker_warnings
 from vibrogym import benchmark
 from vibrogym.env.surge import DIFFICULTY, SurgeConfig
-from agents.surge_reference import SurgeLevelP, SurgeOracle, constant_actions
+from agents.surge_reference import SurgeLevelP, SurgeLevelPFF, SurgeOracle, constant_actions
 
 ID = "vibrogym:VibroSurge-v0"
 # a tiny soft surge feeder: 70 particles, a 30-particle hopper; a dump every 2-6 steps
@@ -74,6 +74,10 @@ def test_bad_options_raise_value_error():
         SurgeConfig(supply_period=(5.0, 1.0))
     with pytest.raises(ValueError, match="initial_level"):
         SurgeConfig(initial_level=2.0)
+    with pytest.raises(ValueError, match="supply_noise"):
+        SurgeConfig(supply_noise=-0.1)
+    with pytest.raises(ValueError, match="supply_dropout"):
+        SurgeConfig(supply_dropout=1.0)
     with pytest.raises(ValueError, match="difficulty"):
         gym.make(ID, difficulty="brutal")
     with pytest.raises(ValueError, match="unknown"):
@@ -82,6 +86,40 @@ def test_bad_options_raise_value_error():
         gym.make(ID, scene="periodic")
     with pytest.raises(ValueError, match="unknown reset option"):
         make().reset(seed=0, options={"dump_now": 5})
+
+
+def test_upstream_rate_signal_reads_the_supply_factor():
+    """The supply_rate entry is c(t) - 1 of the interval starting now, ``supply_delay`` late,
+    with ``supply_noise`` of std in units of Q_nom; the signal leaves the episode alone."""
+    exact = make(task_options={**TINY["task_options"], "supply_noise": 0.0, "supply_delay": 0.0,
+                               "supply_ratio": 3.0, "supply_period": (0.2, 0.4)})
+    late = make(task_options={**TINY["task_options"], "supply_noise": 0.0, "supply_delay": 0.15,
+                              "supply_ratio": 3.0, "supply_period": (0.2, 0.4)})
+    noisy = make(task_options={**TINY["task_options"], "supply_noise": 0.3, "supply_delay": 0.0,
+                               "supply_ratio": 3.0, "supply_period": (0.2, 0.4)})
+    i = list(exact.unwrapped.obs_names).index("supply_rate")
+    assert exact.unwrapped.obs_names[i + 1].startswith("valid_")   # before the validity flags
+    runs = {}
+    for name, env in (("exact", exact), ("late", late), ("noisy", noisy)):
+        obs, _ = env.reset(seed=5)
+        task, dt = env.unwrapped.task, env.unwrapped.cfg.control_interval
+        entries, truth, rewards = [obs[i]], [task.supply_factor(0.0) - 1.0], []
+        for k in range(1, 25):
+            obs, r, *_ = env.step(np.array([-0.5, 0.5]))
+            entries.append(obs[i])
+            truth.append(task.supply_factor(k * dt) - 1.0)
+            rewards.append(r)
+        runs[name] = (np.array(entries), np.array(truth), rewards)
+    e, c, _ = runs["exact"]
+    assert np.ptp(c) > 0.3                                   # the supply changed
+    np.testing.assert_allclose(e, c, atol=1e-6)              # float32 observation
+    lag = 3                                                  # 0.15 s at 0.05 s intervals
+    np.testing.assert_allclose(runs["late"][0][lag:], c[:-lag], atol=1e-6)
+    np.testing.assert_allclose(runs["late"][0][:lag], c[0], atol=1e-6)
+    resid = runs["noisy"][0] - c
+    assert 0.15 < resid.std() < 0.5 and abs(resid.mean()) < 0.2
+    # the signal's noise has its own stream: the supply, the dumps and the rewards are equal
+    assert runs["exact"][2] == runs["late"][2] == runs["noisy"][2]
 
 
 def test_dumps_spill_and_mass_balance():
@@ -176,6 +214,13 @@ def test_controllers_and_metrics_run():
     low, high = obs.copy(), obs.copy()
     low[i], high[i] = 0.2, 0.8
     assert ref.act(high, {})[0] > ref.act(low, {})[0]
+    # the feed-forward comparison: the P law's drive at a nominal signal, more at a high one
+    ff = SurgeLevelPFF(filter_tau=0.0)
+    ff.reset(obs, info, env)
+    nominal, surge = obs.copy(), obs.copy()
+    nominal[ff.i_supply], surge[ff.i_supply] = 0.0, 1.0
+    np.testing.assert_array_equal(ff.act(nominal, {}), ref.act(nominal, {}))
+    assert ff.act(surge, {})[0] > ff.act(nominal, {})[0]
     oracle = SurgeOracle()
     oracle.reset(obs, info, env)
     assert np.all(np.abs(oracle.act(obs, {})) <= 1.0)

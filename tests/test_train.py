@@ -378,6 +378,10 @@ def test_every_plan_builds_its_training_jobs(plan_file):
         env.close()
         for a in spec.get("constants") or []:
             assert space.contains(np.asarray(a, np.float32)), (plan_file, task, a)
+    for job in L.eval_jobs(plan, Path("/nonexistent")):    # comparisons: importable controllers
+        if job.kind == "comparison":
+            ctrl = job.controller()
+            assert callable(ctrl.act) and callable(ctrl.reset), job.param
 
 
 def test_a_from_entry_evaluates_another_entrys_models_with_its_options():

@@ -42,8 +42,13 @@ constant drive cannot follow the supply's rate changes, so its level drifts into
 starvation.
 
 Sensor observation (the default): the env's sensor suite, with the hopper-level sensor's
-noise, delay and dropout of the difficulty (:meth:`SurgeConfig.sensor_suite`); the task
-adds no entry.  Privileged: entries 1-2 are ``hopper_level`` (/ capacity) and
+noise, delay and dropout of the difficulty (:meth:`SurgeConfig.sensor_suite`), and the
+task's one entry ``supply_rate``: the **upstream rate signal** (what a weigher on the
+belt that feeds the dumps reports), c_meas - 1 with c_meas the supply-rate factor c(t) read
+through a :class:`vibrogym.plant.sensors.Sensor` with the difficulty's ``supply_noise``
+(std, in units of Q_nom), ``supply_delay`` (s) and ``supply_dropout`` (the last reading is
+held).  It was added because the gates showed the oracle's room (it knows c(t)) to be out
+of reach of the level alone (docs/tasks.md, "Why an upstream rate signal").  Privileged: entries 1-2 are ``hopper_level`` (/ capacity) and
 ``mass_flow`` (Q_1s / Q_nom).  SI units (kg, s), counts in particles.
 """
 from __future__ import annotations
@@ -59,7 +64,7 @@ from .. import validation as V
 from .plugins import level_scale, options_from_spec
 from ..plant import MassLedger, ScaleConfig
 from ..plant.hopper import reservoir_state, restore_reservoir
-from ..plant.sensors import SensorConfig, SensorSuite
+from ..plant.sensors import Sensor, SensorConfig, SensorSuite
 from .task import effort
 
 __all__ = ["SurgeConfig", "SurgeTask", "DIFFICULTY"]
@@ -67,17 +72,21 @@ __all__ = ["SurgeConfig", "SurgeTask", "DIFFICULTY"]
 # difficulty -> dump sizes (particles, inclusive), dump intervals (s), supply-rate ratio r
 # (factor log-uniform in [1/r, r], redrawn every U(supply_period) s), hopper-level sensor
 # (noise in particles, delay s, dropout), scale lag (s) and noise (kg).  Every level has the
-# same mean dump (25 particles) and mean interval (3 s): Q_nom = 50 g/s at p = 0.81.
+# same mean dump (25 particles) and mean interval (3 s): Q_nom = 50 g/s at p = 0.81.  The
+# upstream rate signal (supply_rate entry): noise std (units of Q_nom), delay (s), dropout.
 DIFFICULTY = {
     "easy":   dict(dump_size=(20, 30), dump_interval=(2.5, 3.5), supply_ratio=1.25,
                    level_noise=1.0, level_delay=0.0, level_dropout=0.0,
-                   scale_tau=0.05, scale_noise=0.2e-3),
+                   scale_tau=0.05, scale_noise=0.2e-3,
+                   supply_noise=0.05, supply_delay=0.5, supply_dropout=0.0),
     "medium": dict(dump_size=(10, 40), dump_interval=(2.0, 4.0), supply_ratio=2.5,
                    level_noise=3.0, level_delay=0.2, level_dropout=0.0,
-                   scale_tau=0.2, scale_noise=0.5e-3),
+                   scale_tau=0.2, scale_noise=0.5e-3,
+                   supply_noise=0.1, supply_delay=1.0, supply_dropout=0.0),
     "hard":   dict(dump_size=(0, 50), dump_interval=(1.0, 5.0), supply_ratio=3.0,
                    level_noise=5.0, level_delay=0.5, level_dropout=0.05,
-                   scale_tau=0.2, scale_noise=1.0e-3),
+                   scale_tau=0.2, scale_noise=1.0e-3,
+                   supply_noise=0.2, supply_delay=2.0, supply_dropout=0.05),
 }
 _TABLE_FIELDS = tuple(DIFFICULTY["medium"])
 
@@ -98,6 +107,9 @@ class SurgeConfig:
     level_dropout: float | None = None    # probability of a lost level reading
     scale_tau: float | None = None        # s, scale lag
     scale_noise: float | None = None      # kg, scale noise (std)
+    supply_noise: float | None = None     # upstream rate signal: noise std (units of Q_nom)
+    supply_delay: float | None = None     # s, upstream rate signal delay
+    supply_dropout: float | None = None   # probability of a lost upstream rate reading
     initial_level: float = 0.5            # hopper content at reset / capacity
     flow_window: float = 1.0              # s, Q_1s = mass discharged over the last window / window
     starve_fraction: float = 0.25         # starved: hopper empty and Q_1s < this * Q_nom
@@ -111,7 +123,7 @@ class SurgeConfig:
     DEFAULT_OBS_MODE = "sensors"
     RESET_OPTIONS = ("disturbances",)
     PRIVILEGED_NAMES = ("hopper_level", "mass_flow")
-    SENSOR_NAMES = ()
+    SENSOR_NAMES = ("supply_rate",)
 
     def __post_init__(self):
         s = object.__setattr__
@@ -148,11 +160,13 @@ class SurgeConfig:
             V.invalid("task_options['supply_period']", self.supply_period,
                       "(low, high) in s with 0 < low <= high")
         s(self, "supply_period", (lo, hi))
-        for name in ("level_noise", "level_delay", "scale_tau", "scale_noise"):
+        for name in ("level_noise", "level_delay", "scale_tau", "scale_noise",
+                     "supply_noise", "supply_delay"):
             s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
                                    "a finite number >= 0", lambda v: v >= 0))
-        s(self, "level_dropout", V.number("task_options['level_dropout']", self.level_dropout,
-                                          "a finite number in [0, 1)", lambda v: 0 <= v < 1))
+        for name in ("level_dropout", "supply_dropout"):
+            s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
+                                   "a finite number in [0, 1)", lambda v: 0 <= v < 1))
         for name in ("initial_level", "starve_fraction"):
             s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
                                    "a finite number in [0, 1]", lambda v: 0 <= v <= 1))
@@ -229,6 +243,13 @@ class SurgeTask:
         self.dumps_on = bool(options.get("disturbances", True))
         # the supply's rate: factor c_j from rate_times[j] on (its own stream of draws)
         self._rate_rng = rng.spawn(1)[0]
+        # the upstream rate signal: its own stream (spawned after the rate's, so the supply
+        # and the dumps are those of a task without it)
+        self._supply_sensor = Sensor(SensorConfig(noise_std=so.supply_noise,
+                                                  delay=so.supply_delay,
+                                                  dropout=so.supply_dropout),
+                                     self.dt, rng.spawn(1)[0])
+        self.supply_reading = 1.0             # c_meas, units of Q_nom
         self.rate_times: list[float] = [0.0]
         self.rate_factors: list[float] = [self._factor()]
         self.dump_times: list[float] = []     # s, the schedule drawn so far
@@ -287,6 +308,7 @@ class SurgeTask:
         self.capacity = sim.scene.reservoir_capacity
         self.q_nom = self.so.nominal_rate(self.particle_mass)
         self.q_in = self.supply_rate(0.0)
+        self.supply_reading = self._supply_sensor.reset(self.supply_factor(0.0))
         keep = int(round(self.so.initial_level * self.capacity))
         self._level = 0
         rows, angles = reservoir_state(sim.world)
@@ -348,14 +370,16 @@ class SurgeTask:
         return smooth + spill + starve + eff + change, terms
 
     def advance(self) -> None:
+        """Next interval; the upstream rate signal reads the supply-rate factor of its start."""
         self.k += 1
+        self.supply_reading, _valid = self._supply_sensor.read(self.supply_factor(self.k * self.dt))
 
     def scaled_value(self, cfg) -> float:
         return 0.0
 
     def sensor_entries(self, cfg) -> list:
-        """No task entry in the sensor observation."""
-        return []
+        """The upstream rate signal ``supply_rate``: c_meas - 1 (0 at the nominal rate)."""
+        return [self.supply_reading - 1.0]
 
     def privileged_entries(self) -> tuple[float, float]:
         """(hopper level / capacity, Q_1s / Q_nom): the true values."""
