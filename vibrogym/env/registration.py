@@ -50,7 +50,7 @@ REWARD_THRESHOLDS = {
     "VibroFeedRate-v0": -69.38,      # FeedRateReference, medium / test_interp, 10 episodes
     "VibroResonantDrive-v0": -171.38,  # ResonantCascade, medium / test_interp, 50 episodes
     "VibroDosing-v0": -14.983,
-    "VibroSurge-v0": -75.48,     # SurgeLevelP, medium / test_interp, 4 episodes (provisional)
+    "VibroSurge-v0": -122.33,    # SurgeLevelP, medium / test_interp, 50 episodes
 }
 
 

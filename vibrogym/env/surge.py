@@ -393,9 +393,10 @@ SurgeTask.ends_when_empty = False     # an empty plant waits for the next dump
 # the task's benchmark entries, registered by vibrogym.benchmark (see its end)
 ENV_ID = "VibroSurge-v0"
 METRIC_RECORD = ("mass_flow", "spill_mass", "starved", "time")
-# SurgeLevelP and random_policy(seed=0), medium / test_interp, 4 episodes (seeds 10000-10003,
-# benchmarks/surge_gates.py; docs/tasks.md): (J_ref, J_random)
-REFERENCE = (-75.48, -216.86)
+# SurgeLevelP and random_policy(seed=0), medium / test_interp, 50 episodes each (seeds
+# 10000-10049, benchmarks/surge_gates.py --episodes 50; docs/tasks.md): (J_ref, J_random);
+# sd over the episodes 76.4 and 66.0 (the 4-episode values of 2026-12-16 were -75.48, -216.86)
+REFERENCE = (-122.33, -218.77)
 
 
 def episode_metrics(episode) -> dict:
