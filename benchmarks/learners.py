@@ -40,7 +40,8 @@ over seeds (0 for untrained controllers; their evaluation time is ``eval_wall_s`
 
 **Outputs**: ``DOCS/benchmark.json`` (rows: task, difficulty, plant_split, controller,
 score_iqm, ci_low, ci_high, seeds, episodes, env_steps, wall_s, action_tv, at_bounds,
-mean_return, reference, metrics, ...), the generated block of ``DOCS/benchmark.md``,
+mean_return, reference, metrics, and for learners ``ci_first2``, the interval of the mean
+score of the first 2 episodes, ...), the generated block of ``DOCS/benchmark.md``,
 ``DOCS/benchmark_curves.png`` (validation return vs env steps and vs wall time, median
 and range over seeds) and, unless ``--quick``, each (task, algo)'s model of the seed with
 the best validation return copied to ``agents/models/<task>/<algo>/`` (model.zip,
@@ -419,6 +420,13 @@ def build_rows(plan: dict, evals: list[dict], runs: Path) -> list[dict]:
                 row["score_iqm"] = row["ci_low"] = row["ci_high"] = None
             if name == "best constant":
                 row["action"] = best_const["param"]
+            if es[0]["kind"] == "learner" and ref is not None and returns.shape[1] >= 2:
+                # the interval of the mean score of the first 2 episodes (seeds x those 2):
+                # what tests/test_train.py's reproduction check of a committed model runs
+                # (on a task whose episodes differ, e.g. surge, the 5-episode IQM's interval
+                # says little about the first 2)
+                row["ci_first2"] = list(crossed_bootstrap_ci(scores[:, :2], stat=np.mean,
+                                                             n_boot=N_BOOT))
             if es[0]["kind"] == "learner":
                 recs = [json.loads((_run_dir(Path(e["param"])) / "train.json").read_text())
                         for e in es]

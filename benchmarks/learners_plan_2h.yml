@@ -101,12 +101,14 @@ tasks:
       # authority 0.5 (a supply at 2.5 Q_nom needs about +0.05 mm, 0.36 of the action's
       # half-range), zero-initialised, critic burn-in, entropy coefficient from 0.01 (a
       # surge step's reward is about -0.25: from 1 the entropy bonus outweighs it)
-      sac_residual: {algo: sac, residual: reference, residual_scale: 0.5, timesteps: 12000,
+      # (run to 12 k first; validation still rising, so resumed to 20 k on all three seeds)
+      sac_residual: {algo: sac, residual: reference, residual_scale: 0.5, timesteps: 20000,
                      seeds: [0, 1, 2], eval_episodes: 3, eval_every: 3000, zero_init: true,
                      critic_burn_in: 2000, checkpoint_every: 3000,
                      hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true,
                           ent_coef: auto_0.01}}
-      # from scratch, as on feed rate and dosing (8 k env steps, 128-step rollouts)
+      # from scratch, as on feed rate and dosing (8 k env steps, 128-step rollouts);
+      # RecurrentPPO not run yet (the seventh run's compute went to the residual's seeds)
       ppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048, hp: {n_steps: 128}}
       recurrentppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048,
                      hp: {n_steps: 128}}

@@ -335,7 +335,8 @@ def _committed_learners():
 def test_committed_learners_reproduce_their_benchmark_score(model_dir):
     """Each committed learner (agents/models/<task>/<algo>/, written by
     benchmarks/learners.py) scores inside its docs/benchmark.json interval at
-    test_interp on the first 2 evaluation episodes."""
+    test_interp on the first 2 evaluation episodes (the row's ``ci_first2``: the interval of
+    the mean score over those 2 episodes and the row's seeds)."""
     if model_dir is None:
         pytest.skip("no learner models committed yet (benchmarks/learners.py writes them)")
     pytest.importorskip("stable_baselines3")
@@ -350,7 +351,10 @@ def test_committed_learners_reproduce_their_benchmark_score(model_dir):
                    plant_split="test_interp", episodes=2, seed=0)
     j_ref, j_rand = row["reference"]
     s = 100.0 * (res.mean_return - j_rand) / (j_ref - j_rand)
-    assert row["ci_low"] <= s <= row["ci_high"], (s, row["ci_low"], row["ci_high"])
+    # the row's interval for the mean score of these 2 episodes (over its seeds x these
+    # episodes); rows written before it had only the 5-episode IQM's interval
+    lo, hi = row.get("ci_first2") or (row["ci_low"], row["ci_high"])
+    assert lo <= s <= hi, (s, lo, hi)
 
 
 @pytest.mark.parametrize("plan_file", sorted(p.name for p in (ROOT / "benchmarks").glob(
