@@ -425,8 +425,11 @@ def build_rows(plan: dict, evals: list[dict], runs: Path) -> list[dict]:
                 # what tests/test_train.py's reproduction check of a committed model runs
                 # (on a task whose episodes differ, e.g. surge, the 5-episode IQM's interval
                 # says little about the first 2)
-                row["ci_first2"] = list(crossed_bootstrap_ci(scores[:, :2], stat=np.mean,
-                                                             n_boot=N_BOOT))
+                # (widened to every seed's own 2-episode mean: the committed seed may be
+                # the best one, whose mean is the bootstrap's edge)
+                lo2, hi2 = crossed_bootstrap_ci(scores[:, :2], stat=np.mean, n_boot=N_BOOT)
+                own = scores[:, :2].mean(axis=1)
+                row["ci_first2"] = [min(lo2, float(own.min())), max(hi2, float(own.max()))]
             if es[0]["kind"] == "learner":
                 recs = [json.loads((_run_dir(Path(e["param"])) / "train.json").read_text())
                         for e in es]

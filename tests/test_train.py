@@ -354,7 +354,8 @@ def test_committed_learners_reproduce_their_benchmark_score(model_dir):
     # the row's interval for the mean score of these 2 episodes (over its seeds x these
     # episodes); rows written before it had only the 5-episode IQM's interval
     lo, hi = row.get("ci_first2") or (row["ci_low"], row["ci_high"])
-    assert lo <= s <= hi, (s, lo, hi)
+    tol = 1e-9 * max(1.0, abs(s))          # the same mean, summed in another order
+    assert lo - tol <= s <= hi + tol, (s, lo, hi)
 
 
 @pytest.mark.parametrize("plan_file", sorted(p.name for p in (ROOT / "benchmarks").glob(
