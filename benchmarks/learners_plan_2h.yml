@@ -102,13 +102,29 @@ tasks:
       # half-range), zero-initialised, critic burn-in, entropy coefficient from 0.01 (a
       # surge step's reward is about -0.25: from 1 the entropy bonus outweighs it)
       # (run to 12 k first; validation still rising, so resumed to 20 k on all three seeds)
+      # commit: false since the eighth run: sac_residual_lin below holds the task's SAC model
       sac_residual: {algo: sac, residual: reference, residual_scale: 0.5, timesteps: 20000,
                      seeds: [0, 1, 2], eval_episodes: 3, eval_every: 3000, zero_init: true,
-                     critic_burn_in: 2000, checkpoint_every: 3000,
+                     critic_burn_in: 2000, checkpoint_every: 3000, commit: false,
                      hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true,
                           ent_coef: auto_0.01}}
-      # from scratch, as on feed rate and dosing (8 k env steps, 128-step rollouts);
-      # RecurrentPPO not run yet (the seventh run's compute went to the residual's seeds)
+      # eighth run (2026-12-18): the same residual with a linear actor (the action mean is
+      # one linear layer of the normalised observation; the critic keeps its 128 x 128 net).
+      # The seventh run's net actor chattered (action TV 62-75 against the feed-forward's
+      # 10.5) and peaked mid-run; the feed-forward it should find is linear in supply_rate.
+      sac_residual_lin: {algo: sac, residual: reference, residual_scale: 0.5, timesteps: 15000,
+                         seeds: [0, 1, 2], eval_episodes: 3, eval_every: 3000, zero_init: true,
+                         critic_burn_in: 2000, checkpoint_every: 3000,
+                         hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true,
+                              ent_coef: auto_0.01,
+                              policy_kwargs: {log_std_init: -3,
+                                              net_arch: {pi: [], qf: [128, 128]}}}}
+      # from scratch on the 31-entry observation (eighth run), as on feed rate and dosing
+      # (8 k env steps, 1 validation episode per point); TQC on 3 seeds after seed 0's test
+      # (+45.8 paired); commit: false for SAC -- the residual holds the task's SAC model
+      sac: {timesteps: 8000, seeds: [0], eval_episodes: 1, eval_every: 2000, commit: false}
+      tqc: {timesteps: 8000, seeds: [0, 1, 2], eval_episodes: 1, eval_every: 2000}
+      # from scratch, as on feed rate and dosing (8 k env steps, 128-step rollouts)
       ppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048, hp: {n_steps: 128}}
       recurrentppo: {timesteps: 8192, seeds: [0], eval_episodes: 1, eval_every: 2048,
                      hp: {n_steps: 128}}
