@@ -8,7 +8,8 @@ of the same split (k = ``--start`` .. ``--start + --episodes - 1``), next to the
 reference on the same episodes, and reports what the benchmark's rows report: the score's
 IQM over seeds x episodes and the paired difference from the reference, each with the 95 %
 two-way (seeds x episodes) bootstrap interval of :mod:`vibrogym.benchmark_stats`, plus per
-seed the mean score, the paired difference and the episodes won.
+seed the mean score, the paired difference and the episodes won.  It needs the plan's
+training runs under ``--runs`` (``python benchmarks/learners.py --plan PLAN``).
 
 The reference's returns come from ``--reference-file`` (a ``benchmarks/surge_gates.py
 --out`` or ``tasks_report``-style JSON list with a ``"controller": "reference"`` entry whose
@@ -136,6 +137,9 @@ def main(argv=None) -> dict:
     for seed in tqdm(seeds, desc=f"{args.entry} seeds"):
         d = runs / args.task / str(args.difficulty) / args.entry / f"seed_{seed}"
         model = d / "best" if (d / "best" / "model.zip").exists() else d
+        if not (model / "model.zip").exists():
+            raise ValueError(f"--entry: no trained model of {args.entry} seed {seed} in {d} "
+                             f"(train it first: python benchmarks/learners.py --plan {args.plan})")
         ev = _cached_eval(cache / f"{tag}__{args.entry}__seed_{seed}__{args.start}_{args.episodes}.json",
                           lambda: load_learner(model)[0], args.task, args.difficulty, args.split,
                           args.start, args.episodes)

@@ -1,5 +1,7 @@
 """benchmarks/confirm_learner.py: the summary of a learner's confirmation episodes against
 a hand-computed example, and its refusals."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -45,3 +47,11 @@ def test_cli_refuses_benchmark_episodes_and_unknown_entries():
         main(["--task", "VibroSurge-v0", "--entry", "sac_residual_lin", "--start", "2"])
     with pytest.raises(ValueError, match="--entry"):
         main(["--task", "VibroSurge-v0", "--entry", "no_such_learner"])
+
+
+def test_cli_names_a_missing_training_run(tmp_path):
+    with pytest.raises(ValueError, match="no trained model of sac_residual_lin seed 0"):
+        main(["--task", "VibroSurge-v0", "--entry", "sac_residual_lin", "--runs", str(tmp_path),
+              "--reference-file",
+              str(Path(__file__).resolve().parents[1] / "benchmarks" / "data"
+                  / "surge_gates50_reference.json")])
