@@ -12,32 +12,19 @@ energy.  A wall is a body of infinite mass moving with the vessel (zero lever
 arm, no spin).  The geometry (overlap, normal, contact point) comes from
 :mod:`.geometry`; ``compute_forces`` loops over particles (gravity, walls)
 and the candidate pairs of the neighbour list and sums into ``P_FX``,
-``P_FY``, ``P_TQ``, with the overlap guard and the solver statistics.
+``P_FY``, ``P_TQ``, with the overlap guard and the solver statistics; an all-disk world
+with the default laws goes to its bit-identical specialisation :mod:`.disk_forces`.
 """
 import math
 
 import numba as nb
 
-from .forces import implicit_coulomb_force, normal_force, radius_of_curvature, tangential_force
+from .disk_forces import disk_forces
+from .forces import (implicit_coulomb_force, linear_coulomb_force, normal_force,  # noqa: F401
+                     radius_of_curvature, rolling_torque, tangential_compliance,
+                     tangential_force)
 from .geometry import line_contact, pair_contact_cs
 from .layout import *  # noqa: F401,F403  (row and index names)
-
-
-@nb.njit(cache=True, error_model="numpy", inline="always")
-def rolling_torque(mu_r, r_roll, f_n, w_rel, inv_inertia, dt):
-    """Rolling-resistance torque (N m) on body i of a contact: the directional constant
-    torque of model A in Ai et al. (2011, Powder Technol. 206, 269-282; Zhou et al. 1999,
-    Physica A 269, 536), M = -mu_r R_r f_n sign(w_rel), with w_rel = w_i - w_j (rad/s) the
-    relative spin and R_r the rolling radius (m).  Its known flaw is chatter about
-    w_rel = 0; here the torque is capped at what stops the relative spin within one step,
-    |M| <= |w_rel| / (dt * inv_inertia) (inv_inertia = the bodies' split inverse inertias
-    summed, 1/(kg m^2)), so it never reverses the spin: it only dissipates, and a body at
-    rest stays at rest while the driving torque is below mu_r R_r f_n."""
-    if f_n <= 0.0 or w_rel == 0.0 or inv_inertia <= 0.0:
-        return 0.0
-    cap = abs(w_rel) / (dt * inv_inertia)
-    m = min(mu_r * r_roll * f_n, cap)
-    return -m if w_rel > 0.0 else m
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -66,9 +53,14 @@ def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, 
     friction_model = cfg[C_FRICTION]
     gamma_t = prm[K_GAMMA_T]
     dt = prm[K_DT]
-    k_t = prm[K_KT_RATIO] * k
     rel_x = (vix - wi * ay) - (vjx - wj * by)
     rel_y = (viy + wi * ax) - (vjy + wj * bx)
+    if normal_model == NORMAL_LINEAR and friction_model == FRICTION_COULOMB:
+        return linear_coulomb_force(
+            nx, ny, overlap, ax, ay, rel_x, rel_y, k, c_lin, mu, gamma_t, m_eff,
+            tangential_compliance(nx, ny, ax, ay, bx, by, sm_i, si_i, sm_j, si_j, q), xi, dt,
+            dt_spring)
+    k_t = prm[K_KT_RATIO] * k
     tx = -ny
     ty = nx
     rate = rel_x * nx + rel_y * ny
@@ -76,11 +68,7 @@ def contact_force(prm, cfg, nx, ny, overlap, ax, ay, vix, viy, wi, bx, by, vjx, 
     f_n, e_el = normal_force(normal_model, overlap, rate, k, zeta, m_eff, prm[K_LENGTH], rho_i,
                              rho_j, dt, c_lin)
     if friction_model == FRICTION_COULOMB:
-        compliance = q
-        if q < 0.0:
-            l_i = ax * nx + ay * ny      # arm of a tangential force about each centre
-            l_j = bx * nx + by * ny
-            compliance = sm_i + si_i * l_i * l_i + sm_j + si_j * l_j * l_j
+        compliance = tangential_compliance(nx, ny, ax, ay, bx, by, sm_i, si_i, sm_j, si_j, q)
         f_t = implicit_coulomb_force(slip, f_n, mu, gamma_t, m_eff, compliance, xi, dt,
                                      dt_spring)
         xi = f_t
@@ -139,14 +127,28 @@ def wall_contact(state, i, px, py, mx, my, vwx, vwy, xi, prm, cfg, dt_spring, sm
 
 
 @nb.njit(cache=True, error_model="numpy")
+def all_disks(state):
+    """True when every particle of the world is a disk (r == b): ``compute_forces``'s
+    ``disks`` argument (shapes do not change within a stepper call)."""
+    for i in range(state.shape[1]):
+        if state[P_R, i] != state[P_B, i]:
+            return False
+    return True
+
+
+@nb.njit(cache=True, error_model="numpy")
 def compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy,
-                   dt_spring):
+                   dt_spring, disks):
     """Forces and torques of the current state into P_FX, P_FY, P_TQ.
 
     Returns the power (W) the vessel puts into the particles; the sum of the walls'
     forces on the particles goes to ``diag[D_WALL_FX]``, ``diag[D_WALL_FY]`` (N).  Sets
-    ``istate[I_ERR]`` on an overlap beyond the limit.
+    ``istate[I_ERR]`` on an overlap beyond the limit.  ``disks``: every particle is a disk
+    (``all_disks(state)``); with the default laws the evaluation is then ``disk_forces``.
     """
+    if disks and cfg[C_NORMAL] == NORMAL_LINEAR and cfg[C_FRICTION] == FRICTION_COULOMB:
+        return disk_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx,
+                           ves_vy, dt_spring)
     n = state.shape[1]
     act = state[P_ACTIVE]
     fxs = state[P_FX]

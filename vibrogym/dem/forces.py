@@ -21,6 +21,10 @@ Tangential
                  evaluated with the step's slip; stable only for gamma_t-rate x dt < 2):
                  kept as the reference of the implicit law.
 
+Also here: ``linear_coulomb_force`` (both default laws of one contact, from its relative
+velocity), ``tangential_compliance`` (the implicit law's 1/m_t) and ``rolling_torque``
+(rolling resistance, model A of Ai et al. 2011).
+
 Forces in N, overlaps in m, velocities in m/s.
 """
 import math
@@ -176,3 +180,53 @@ def implicit_coulomb_force(slip, f_n, mu, gamma_t, m_eff, compliance, f_prev, dt
     # branch-free clamp: stick/slip flips often, and a mispredicted branch here would
     # wait for the division
     return min(max(f_t, -cap), cap)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def rolling_torque(mu_r, r_roll, f_n, w_rel, inv_inertia, dt):
+    """Rolling-resistance torque (N m) on body i of a contact: the directional constant
+    torque of model A in Ai et al. (2011, Powder Technol. 206, 269-282; Zhou et al. 1999,
+    Physica A 269, 536), M = -mu_r R_r f_n sign(w_rel), with w_rel = w_i - w_j (rad/s) the
+    relative spin and R_r the rolling radius (m).  Its known flaw is chatter about
+    w_rel = 0; here the torque is capped at what stops the relative spin within one step,
+    |M| <= |w_rel| / (dt * inv_inertia) (inv_inertia = the bodies' split inverse inertias
+    summed, 1/(kg m^2)), so it never reverses the spin: it only dissipates, and a body at
+    rest stays at rest while the driving torque is below mu_r R_r f_n."""
+    if f_n <= 0.0 or w_rel == 0.0 or inv_inertia <= 0.0:
+        return 0.0
+    cap = abs(w_rel) / (dt * inv_inertia)
+    m = min(mu_r * r_roll * f_n, cap)
+    return -m if w_rel > 0.0 else m
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def tangential_compliance(nx, ny, ax, ay, bx, by, sm_i, si_i, sm_j, si_j, q):
+    """1/m_t (1/kg) of the implicit Coulomb law: ``q`` when given (>= 0), else from the split
+    inverse masses and inertias and the arms a.n, b.n of a tangential force (see
+    ``contact_force``)."""
+    if q >= 0.0:
+        return q
+    l_i = ax * nx + ay * ny      # arm of a tangential force about each centre
+    l_j = bx * nx + by * ny
+    return sm_i + si_i * l_i * l_i + sm_j + si_j * l_j * l_j
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def linear_coulomb_force(nx, ny, overlap, ax, ay, rel_x, rel_y, k, c_lin, mu, gamma_t, m_eff,
+                         compliance, xi, dt, dt_spring):
+    """``contact_force`` for the default laws -- the linear spring-dashpot and the implicit
+    Coulomb friction -- from the relative velocity (rel_x, rel_y) of i against j at the
+    contact point (m/s) and the tangential compliance (1/kg, ``tangential_compliance``);
+    the other arguments and the returns as in ``contact_force``.  ``disk_forces`` calls it
+    directly (``.disk_forces``)."""
+    tx = -ny
+    ty = nx
+    rate = rel_x * nx + rel_y * ny
+    slip = rel_x * tx + rel_y * ty
+    f_n, e_el = normal_force(NORMAL_LINEAR, overlap, rate, k, 0.0, m_eff, 0.0, 1.0, 1.0, dt,
+                             c_lin)
+    f_t = implicit_coulomb_force(slip, f_n, mu, gamma_t, m_eff, compliance, xi, dt, dt_spring)
+    # force on i: -f_n n + f_t t
+    fx = -f_n * nx + f_t * tx
+    fy = -f_n * ny + f_t * ty
+    return fx, fy, ax * fy - ay * fx, f_t, e_el

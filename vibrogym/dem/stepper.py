@@ -30,7 +30,7 @@ One step (dt from ``prm[K_DT]``):
 Caching: numba keys a cached function on its own source file only, and the
 compiled ``advance_world`` embeds ``compute_forces`` and the force laws; a
 change to another kernel file needs a change here too (or a cleared cache).
-(Kernel files: contacts, forces, geometry, neighbors, drive, tray, inlet, layout.)
+(Kernel files: contacts, disk_forces, forces, geometry, neighbors, drive, tray, inlet, layout.)
 
 A failure (non-finite or runaway state, excessive overlap, energy created
 without a source) stops the call with ``istate[I_ERR]`` set; the Python layer
@@ -40,7 +40,7 @@ import math
 
 import numba as nb
 
-from .contacts import compute_forces  # noqa: F401  (public entry point, re-exported)
+from .contacts import all_disks, compute_forces  # noqa: F401  (public entry points, re-exported)
 from .drive import ramp_done, steady_constants, steady_vessel_kinematics, vessel_kinematics
 from .geometry import rotate_unit
 from .inlet import gate_forces, hopper_inlet, inlet_scan_due
@@ -181,6 +181,7 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
     istate[I_OVERFLOW] = 0
     if istate[I_ERR] != 0:
         return 0
+    disks = all_disks(state)   # shapes are fixed within a call (.disk_forces when all are disks)
     c_pw = 2.0 * prm[K_ZETA_PW]
     c_pp = 2.0 * prm[K_ZETA_PP]
     for i in range(n):     # per-particle constants of the kicks and dashpots; split rows refreshed
@@ -207,7 +208,8 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
             vx0, vy0, vvx0, vvy0 = tray_vessel(diag[D_TIME], drive)
         else:
             vx0, vy0, vvx0, vvy0 = vessel_kinematics(diag[D_TIME], drive)
-        compute_forces(state, pairs, pdata, istate, diag, prm, cfg, vx0, vy0, vvx0, vvy0, 0.0)
+        compute_forces(state, pairs, pdata, istate, diag, prm, cfg, vx0, vy0, vvx0, vvy0, 0.0,
+                       disks)
         if hopper:
             gate_forces(state, istate, diag, prm, cfg, vx0, vy0, vvx0, vvy0, 0.0)
         if resonant:
@@ -305,7 +307,7 @@ def advance_world(n_steps, state, pairs, pdata, pairs2, pdata2, cells, istate, d
                 if k_in >= 0:   # the energy it brings in, as a re-feed in the ledger
                     diag[D_E_REMOVED] -= particle_energy(state, k_in, prm[K_GX], prm[K_GY])
         power = compute_forces(state, pairs, pdata, istate, diag, prm, cfg, ves_x, ves_y, ves_vx,
-                               ves_vy, dt)
+                               ves_vy, dt, disks)
         if hopper:
             power += gate_forces(state, istate, diag, prm, cfg, ves_x, ves_y, ves_vx, ves_vy, dt)
         for i in range(n):

@@ -33,7 +33,7 @@ import numpy as np
 from ..batch import BatchSimulation
 from ..dem import layout as L
 from ..dem.neighbors import build_pairs
-from ..dem.stepper import compute_forces
+from ..dem.stepper import all_disks, compute_forces
 from ..scene import load_scene
 from ..errors import PileNotSettledWarning
 from ..simulation import Simulation
@@ -77,7 +77,7 @@ def prepared_simulation(flat_ratio: float, n: int, seed: int = 0) -> Simulation:
 def _forces_repeat(k, state, pairs, pdata, istate, diag, prm, cfg, vessel):
     for _ in range(k):
         compute_forces(state, pairs, pdata, istate, diag, prm, cfg, vessel[0], vessel[1],
-                       vessel[2], vessel[3], 0.0)
+                       vessel[2], vessel[3], 0.0, all_disks(state))
 
 
 @nb.njit(cache=True, error_model="numpy")
