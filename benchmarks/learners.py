@@ -638,6 +638,7 @@ def main(argv=None) -> int:
     evals = run_jobs(evaluate_job, jobs, args.workers, args.address)
     rows = build_rows(plan, evals, runs)
     recs = [json.loads(p.read_text()) for p in runs.glob("*/*/*/seed_*/train.json")]
+    from vibrogym.studies.bench import machine_info
     meta = {"command": "python benchmarks/learners.py"
             + (" report" if args.command == "report" else "") + (" --quick" if args.quick else ""),
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
@@ -645,7 +646,11 @@ def main(argv=None) -> int:
             "train_wall_s": float(sum(r["wall_s"] for r in recs)),
             "train_env_steps": int(sum(r["env_steps"] for r in recs)),
             "eval_wall_s": float(sum(e["eval_wall_s"] for e in evals)),
-            "plan": str(args.plan), "quick": args.quick, "episodes": plan["episodes"]}
+            "plan": str(args.plan), "quick": args.quick, "episodes": plan["episodes"],
+            # the CPU of this report; the cached evaluations may be older (same kind so far).
+            # Chaotic trajectories make a score exact only on the CPU that produced it
+            # (tests/test_train.py::test_committed_learners_reproduce_their_benchmark_score)
+            "cpu": machine_info()["cpu"]}
     (docs / "benchmark.json").write_text(json_text({"meta": meta, "rows": rows}))
     from vibrogym.studies.docs_blocks import replace_block
     replace_block(docs / "benchmark.md", "benchmark-table", markdown(rows, meta))

@@ -330,13 +330,18 @@ def _committed_learners():
             yield rec.parent
 
 
+CROSS_CPU_SCORE_MARGIN = 10.0    # score points (100 = the reference): see the test below
+
+
 @pytest.mark.parametrize("model_dir", list(_committed_learners()) or [None],
                          ids=lambda p: "none" if p is None else "/".join(p.parts[-2:]))
 def test_committed_learners_reproduce_their_benchmark_score(model_dir):
     """Each committed learner (agents/models/<task>/<algo>/, written by
     benchmarks/learners.py) scores inside its docs/benchmark.json interval at
     test_interp on the first 2 evaluation episodes (the row's ``ci_first2``: the interval of
-    the mean score over those 2 episodes and the row's seeds)."""
+    the mean score over those 2 episodes and the row's seeds).  Exactly on the CPU that
+    produced the benchmark (``docs/benchmark.json`` meta ``cpu``); within
+    CROSS_CPU_SCORE_MARGIN of that interval on another CPU."""
     if model_dir is None:
         pytest.skip("no learner models committed yet (benchmarks/learners.py writes them)")
     pytest.importorskip("stable_baselines3")
@@ -355,7 +360,14 @@ def test_committed_learners_reproduce_their_benchmark_score(model_dir):
     # episodes); rows written before it had only the 5-episode IQM's interval
     lo, hi = row.get("ci_first2") or (row["ci_low"], row["ci_high"])
     tol = 1e-9 * max(1.0, abs(s))          # the same mean, summed in another order
-    assert lo - tol <= s <= hi + tol, (s, lo, hi)
+    from vibrogym.studies.bench import machine_info
+    if machine_info()["cpu"] != bench["meta"].get("cpu", machine_info()["cpu"]):
+        # another CPU: torch's kernels (and libm) round differently there, and a chaotic
+        # bed turns the last bit into a different trajectory, so the score is a fresh draw
+        # near the benchmarked one, not the same number (on an AMD EPYC, 2026-12-18: 15 of
+        # 18 models inside their interval, the others 0.003, 0.6 and 2.6 points outside)
+        tol = CROSS_CPU_SCORE_MARGIN
+    assert lo - tol <= s <= hi + tol, (s, lo, hi, tol)
 
 
 @pytest.mark.parametrize("plan_file", sorted(p.name for p in (ROOT / "benchmarks").glob(
