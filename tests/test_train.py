@@ -364,8 +364,8 @@ def test_committed_learners_reproduce_their_benchmark_score(model_dir):
     if machine_info()["cpu"] != bench["meta"].get("cpu", machine_info()["cpu"]):
         # another CPU: torch's kernels (and libm) round differently there, and a chaotic
         # bed turns the last bit into a different trajectory, so the score is a fresh draw
-        # near the benchmarked one, not the same number (on an AMD EPYC, 2026-12-18: 15 of
-        # 18 models inside their interval, the others 0.003, 0.6 and 2.6 points outside)
+        # near the benchmarked one, not the same number (on an AMD EPYC, 2026-12-18: 20 of
+        # 23 models inside their interval, the others 0.003, 0.6 and 2.6 points outside)
         tol = CROSS_CPU_SCORE_MARGIN
     assert lo - tol <= s <= hi + tol, (s, lo, hi, tol)
 
