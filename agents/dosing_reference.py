@@ -1,4 +1,4 @@
-"""Reference and oracle controllers of ``VibroDosing-v0``: coarse/fine feeding with
+"""Reference and oracle controllers of ``VibroDosing-v0`` and ``-v1``: coarse/fine feeding with
 automatic free-fall (in-flight) compensation learned over the fills.
 
 * **Coarse / fine.**  Each fill runs the drive at ``coarse_amplitude`` until the weight W
@@ -33,6 +33,7 @@ from agents.open_loop import drive_to_action, env_config
 
 # nominal doser flows (kg/s) at 100 Hz, 30 deg, p = 0.81 (envs/doser.toml, fast preset):
 # measured with a constant drive (docs/tasks.md, VibroDosing-v0)
+DOSING_TASKS = ("dosing", "dosing_line")     # the env's task names of VibroDosing-v0 / -v1
 NOMINAL_FLOW = {4.5e-5: 0.021, 6.0e-5: 0.034, 1.2e-4: 0.119, 2.0e-4: 0.240}
 
 
@@ -66,8 +67,8 @@ class DosingReference:
 
     def reset(self, obs, info, env) -> None:
         cfg = env_config(env)
-        if cfg.task != "dosing":
-            raise ValueError("DosingReference needs a dosing env (VibroDosing-v0)")
+        if cfg.task not in DOSING_TASKS:
+            raise ValueError("DosingReference needs a dosing env (VibroDosing-v0 / -v1)")
         u = env.unwrapped
         self.env, self.cfg, self.u = env, cfg, u
         opts = cfg.task_options
@@ -124,8 +125,8 @@ class NaiveCut:
 
     def reset(self, obs, info, env) -> None:
         cfg = env_config(env)
-        if cfg.task != "dosing":
-            raise ValueError("NaiveCut needs a dosing env (VibroDosing-v0)")
+        if cfg.task not in DOSING_TASKS:
+            raise ValueError("NaiveCut needs a dosing env (VibroDosing-v0 / -v1)")
         self.env = env
         self.i_target = list(env.unwrapped.obs_names).index("target")
         self.target_scale = cfg.task_options.target_range[1]

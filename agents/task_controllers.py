@@ -163,6 +163,16 @@ CONTROLLERS: dict[str, dict] = {
         "smoke_kwargs": {"stiffness_scale": 100.0, "max_episode_steps": 5,
                          "task_options": {"timeout": 0.1, "off_time": 0.05}},
     },
+    # the same plant and controllers scored as a filling line (vibrogym.env.dosing_line)
+    "VibroDosing-v1": {
+        "reference": _dosing("reference"),
+        "oracle": _dosing("oracle"),
+        "constants": _dosing_constants(),
+        "spec": _dosing_spec,
+        # fills time out after 0.1 s within a 0.25 s episode of 5 steps
+        "smoke_kwargs": {"stiffness_scale": 100.0, "max_episode_steps": 5,
+                         "task_options": {"timeout": 0.1, "off_time": 0.05, "duration": 0.25}},
+    },
     "VibroResonantDrive-v0": {
         "reference": _resonant("reference"),
         "oracle": _resonant("oracle"),

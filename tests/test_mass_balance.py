@@ -47,12 +47,13 @@ CASES = [("VibroConveyor-v0", SMALL, "periodic"), ("VibroConveyor-v0", OPEN, "op
          ("VibroFeedRate-v0", FEED_RATE, "feed-rate"),
          ("VibroResonantDrive-v0", dict(SMALL, task_options=dict(horizon=0.9)), "resonant-drive"),
          ("VibroDosing-v0", DOSING, "dosing"),
+         ("VibroDosing-v1", DOSING, "dosing-line"),
          # the surge task dumps into its hopper itself (a dump every 5-15 steps, spills)
          ("VibroSurge-v0", dict(stiffness_scale=100.0, control_interval=0.02,
                                 scene_overrides=dict(n_particles=70, hopper_capacity=30),
                                 task_options=dict(dump_size=(10, 20), dump_interval=(0.1, 0.3))),
           "surge")]
-FED = ("hopper", "hopper-throughput", "feed-rate", "dosing")
+FED = ("hopper", "hopper-throughput", "feed-rate", "dosing", "dosing-line")
 
 
 def dump_some(env, rng):

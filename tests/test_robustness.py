@@ -75,6 +75,11 @@ SMALL = {"VibroConveyor-v0": dict(n_particles=8, stiffness_scale=100.0, control_
              scene_overrides=dict(n_particles=16, trough_length=0.06, fill_width=0.06,
                                   gate_height=0.021, gate_x=0.021, hopper_head=0.0,
                                   hopper_capacity=8, hopper_fill=8)),
+         "VibroDosing-v1": dict(
+             stiffness_scale=100.0, control_interval=0.02,
+             scene_overrides=dict(n_particles=16, trough_length=0.06, fill_width=0.06,
+                                  gate_height=0.021, gate_x=0.021, hopper_head=0.0,
+                                  hopper_capacity=8, hopper_fill=8)),
          # the surge task dumps into its own hopper (tests/test_mass_balance.py's tiny surge)
          "VibroSurge-v0": dict(stiffness_scale=100.0, control_interval=0.02,
                                scene_overrides=dict(n_particles=24, hopper_capacity=8),

@@ -25,6 +25,7 @@ from vibrogym.env.registration import ENV_IDS, REWARD_THRESHOLDS
 
 ROOT = Path(__file__).resolve().parents[1]
 IDS = sorted(ENV_IDS)
+COUNTING_RETURNS = {"VibroDosing-v1"}      # integer returns (events counted)
 MODES = ("privileged", "sensors")
 
 
@@ -156,7 +157,12 @@ def test_evaluate_random_and_constant_policies(env_id):
     ref = (-1.0, -3.0)
     rand = evaluate(env_id, random_policy(seed=0), episodes=2, env_kwargs=kw, reference=ref)
     again = evaluate(env_id, random_policy(seed=0), episodes=2, env_kwargs=kw, reference=ref)
-    assert rand.returns == again.returns and len(set(rand.returns)) == 2
+    assert rand.returns == again.returns
+    # each episode has its own seed: different returns, or, where the return counts events
+    # (VibroDosing-v1: good fills less short ones, a tie likely in a 5-step episode),
+    # different actions
+    counts = env_id in COUNTING_RETURNS
+    assert len(set(rand.returns)) == 2 or (counts and len(set(rand.episode_action_tv)) == 2)
     assert rand.seeds == (10_000, 10_001) and all(n <= horizon for n in rand.lengths)
     assert rand.score == pytest.approx(100 * (rand.mean_return + 3.0) / 2.0)
     if env_id in METRICS:
@@ -168,7 +174,8 @@ def test_evaluate_random_and_constant_policies(env_id):
     action = (TC.constants(env_id) if env_id in TC.CONTROLLERS else [[0.0, 0.0]])[0]
     const = evaluate(env_id, constant_policy(action), episodes=1, env_kwargs=kw)
     assert const.score is None and np.isfinite(const.mean_return)
-    assert const.returns[0] != rand.returns[0]
+    assert const.returns[0] != rand.returns[0] or \
+        (counts and const.episode_action_tv[0] != rand.episode_action_tv[0])
 
 
 def test_evaluation_in_batches_equals_one_evaluation():
@@ -263,6 +270,40 @@ def test_tasks_report_quick_is_resumable_and_matches_evaluate(tmp_path):
     assert again.returncode == 0, again.stderr[-3000:]
     assert data.read_text().splitlines() == lines           # nothing re-evaluated
     assert json.loads(js.read_text())["tasks"][0]["J"] == summary["J"]
+
+
+def test_tasks_report_shards_share_one_plan(tmp_path):
+    """Two --shard runs and a finishing run store the same batches as one run: each batch
+    once, with the same returns."""
+    env_id = "VibroConveyor-v0"
+    base = [sys.executable, "benchmarks/tasks_report.py", "--quick", "--tasks", env_id,
+            "--no-progress"]
+    one, split = tmp_path / "one.jsonl", tmp_path / "split.jsonl"
+    res = subprocess.run(base + ["--data", str(one)], cwd=ROOT, capture_output=True,
+                         text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    procs = [subprocess.Popen(base + ["--data", str(split), "--shard", f"{k}/2"], cwd=ROOT,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for k in (0, 1)]
+    for proc in procs:
+        _out, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err[-3000:]
+    shard_lines = split.read_text().splitlines()
+    res = subprocess.run(base + ["--data", str(split), "--json", str(tmp_path / "g.json")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+
+    def batches(path):
+        recs = [json.loads(line) for line in path.read_text().splitlines()]
+        keys = [json.dumps(r["key"], sort_keys=True) for r in recs]
+        assert len(keys) == len(set(keys))                     # no batch twice
+        return {k: r["returns"] for k, r in zip(keys, recs)}
+
+    assert batches(split) == batches(one)
+    assert 0 < len(shard_lines) <= len(batches(one))          # the shards did the work
+    with pytest.raises(subprocess.CalledProcessError):
+        subprocess.run(base + ["--data", str(split), "--shard", "2/2"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=600, check=True)
 
 
 def test_task_gif_quick_writes_a_small_looping_gif(tmp_path):

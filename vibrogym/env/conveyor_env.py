@@ -318,6 +318,14 @@ class VibroConveyorEnv(gym.Env):
       and the stiffness drift only softens the springs (``drift_direction="down"``; the
       earlier build: plain uniform setpoints, drift of either sign -- both still available
       as ``task_options``); again not comparable with earlier returns.
+    * v1 (``VibroDosing-v1`` only, 2026-12-18; task ``"dosing_line"``,
+      :mod:`vibrogym.env.dosing_line`): the dosing plant of ``VibroDosing-v0`` scored as a
+      filling line -- +1 per fill within the OIML R 61 tolerance, -1 per fill short beyond
+      it, 0 per fill over it, over 120 s of back-to-back fills (2400 steps).  Under v0's
+      penalty reward a random drive overfills every fill for its whole time-out, so no
+      policy could score above S = 106.5 and a constant trickle scored 92 (docs/tasks.md).
+      ``VibroDosing-v0`` is kept unchanged (its trajectories and returns are bit for bit
+      those of the earlier build).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

@@ -24,8 +24,20 @@ belongs to the next fill.  The episode terminates when the last fill closes.
 
 **Reward** (0 except at a close): with m_p the particle mass (kg) and MPD the maximum
 permissible deviation of OIML R 61 class X(1) (:func:`max_permissible_deviation`),
+``objective="penalty"`` (``VibroDosing-v0``):
 ``r = -c_t T - c_e |M - M*| / m_p - 3 c_e max(0, M* - MPD - M) / m_p`` (T the fill time,
-s; ``time_weight`` c_t per s, ``error_weight`` c_e per particle).
+s; ``time_weight`` c_t per s, ``error_weight`` c_e per particle);
+``objective="good_fills"`` (``VibroDosing-v1``, :mod:`vibrogym.env.dosing_line`): +1 for
+a fill within the MPD (accepted), -1 for one short by more than the MPD (rejected, and a
+short-weight incident), 0 for one over by more than the MPD (rejected): the episode's
+return is the filling line's count of good fills less its short fills.
+
+**Episode length.**  ``duration = 0``: ``fills`` fills, then the env terminates.
+``duration > 0`` (``VibroDosing-v1``): back-to-back fills for ``duration`` s (the env's
+``max_episode_steps`` truncates the episode there; the fill then in progress is not
+scored); ``fills`` becomes the most fills that can close in that time
+(``duration / off_time`` + 1), and the lot changes fall on the first fill boundary after
+times drawn uniformly in the middle 80 % of the episode.
 
 **Disturbances** (per :data:`DIFFICULTY`): the scale's lag and noise; the drop height
 (so the in-flight mass) drawn per episode in ``drop_range``; a per-fill change of the wall
@@ -52,10 +64,11 @@ from ..dem import layout as L
 from ..plant import ScaleConfig
 from ..plant.sensors import Sensor, laser_height
 
-__all__ = ["DosingConfig", "DosingTask", "FillGate", "DIFFICULTY", "TARGET_RANGE",
-           "max_permissible_deviation", "episode_metrics"]
+__all__ = ["DosingConfig", "DosingTask", "FillGate", "DIFFICULTY", "TARGET_RANGE", "OBJECTIVES",
+           "max_permissible_deviation", "episode_metrics", "fill_reward"]
 
 ENV_ID = "VibroDosing-v0"
+OBJECTIVES = ("penalty", "good_fills")
 TARGET_RANGE = (0.10, 0.20)      # kg: 16-33 particles of 6.06 g (p = 0.81), MPD 9-18 g
 
 # OIML R 61 (automatic gravimetric filling instruments), class X(1), in-service maximum
@@ -122,6 +135,8 @@ class DosingConfig:
     time_weight: float = 0.5             # c_t, reward per s of fill time
     error_weight: float = 1.0            # c_e, reward per particle of |M - M*|
     class_factor: float = 1.0            # OIML R 61 accuracy class X(x)
+    objective: str = "penalty"           # the reward at a close: "penalty" | "good_fills" (module docstring)
+    duration: float = 0.0                # s; > 0: back-to-back fills for this long (``fills`` is then derived)
     refill_level: float = 0.5            # top the hopper up when below this fraction (0 = only at closes)
     drop_range: tuple | None = None      # m, drop height from the lip to the scale, per episode
     supply_noise: float | None = None    # relative per-fill change of the wall friction (+-)
@@ -145,12 +160,15 @@ class DosingConfig:
         for name in ("timeout", "off_amplitude", "off_time", "still_band", "class_factor"):
             s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
                                    "a finite number > 0", lambda v: v > 0))
-        for name in ("time_weight", "error_weight"):
+        for name in ("time_weight", "error_weight", "duration"):
             s(self, name, V.number(f"task_options[{name!r}]", getattr(self, name),
                                    "a finite number >= 0", lambda v: v >= 0))
+        V.choice("task_options['objective']", self.objective, OBJECTIVES)
         if self.off_time >= self.timeout:
             V.invalid("task_options['off_time']", self.off_time,
                       f"a time shorter than timeout = {self.timeout:g} s")
+        if self.duration > 0:     # every fill lasts at least off_time: the most that fit
+            s(self, "fills", int(self.duration / self.off_time) + 1)
         table = DIFFICULTY[self.difficulty]
         drop = table["drop_range"] if self.drop_range is None else self.drop_range
         s(self, "drop_range", positive_range("task_options['drop_range']", drop, "m"))
@@ -180,7 +198,7 @@ class DosingConfig:
     def check_scene(self, scene) -> None:
         """Fills are what leaves over an open right end onto the scale."""
         if scene.right_end != "open":
-            V.invalid("scene", scene.name, "a scene with right_end = 'open' for task='dosing' "
+            V.invalid("scene", scene.name, "a scene with right_end = 'open' for a dosing task "
                       "(the fill is what falls over the open end onto the scale, e.g. "
                       "scene='doser')")
 
@@ -189,16 +207,22 @@ class DosingConfig:
         return {}
 
     def check_targets(self, value) -> tuple:
-        """Reset option ``targets``: ``fills`` numbers in ``target_range`` (kg)."""
+        """Reset option ``targets``: ``fills`` numbers in ``target_range`` (kg); with
+        ``duration > 0`` any number >= 1 of them, repeated in turn for as many fills as the
+        episode closes."""
         lo, hi = self.target_range
-        allowed = f"a sequence of {self.fills} numbers in target_range = [{lo:g}, {hi:g}] kg"
+        count = "one or more" if self.duration > 0 else f"{self.fills}"
+        allowed = f"a sequence of {count} numbers in target_range = [{lo:g}, {hi:g}] kg"
         try:
             values = [float(v) for v in value]
         except (TypeError, ValueError):
             V.invalid("reset option targets", value, allowed)
-        if len(values) != self.fills or isinstance(value, (str, bytes)) or \
+        n_ok = len(values) >= 1 if self.duration > 0 else len(values) == self.fills
+        if not n_ok or isinstance(value, (str, bytes)) or \
                 not all(lo <= v <= hi for v in values):
             V.invalid("reset option targets", value, allowed)
+        if self.duration > 0:
+            values = [values[k % len(values)] for k in range(self.fills)]
         return tuple(values)
 
 
@@ -252,7 +276,14 @@ class DosingTask:
         self.supply = (rng.uniform(-1.0, 1.0, n) * opts.supply_noise if self.disturbances
                        else np.zeros(n))
         self.lots = {}                       # fill index -> relative friction of the new lot
-        if self.disturbances and n > 1:
+        self.lot_times = []                  # duration > 0: (time s, relative friction), in order
+        self.clock = 0.0                     # s into the episode
+        if self.disturbances and opts.duration > 0:
+            times = np.sort(rng.uniform(0.1, 0.9, opts.lot_changes)) * opts.duration
+            signs = np.where(rng.random(opts.lot_changes) < 0.5, 1.0, -1.0)
+            self.lot_times = [(float(t), 1.0 + float(g) * opts.lot_size)
+                              for t, g in zip(times, signs)]
+        elif self.disturbances and n > 1:
             for _ in range(min(opts.lot_changes, n - 1)):    # distinct fills (redraw a taken one)
                 sign = 1.0 if rng.random() < 0.5 else -1.0
                 fill = int(rng.integers(1, n))
@@ -273,7 +304,7 @@ class DosingTask:
         sim = env.sim
         if env.scale is None:
             V.invalid("scale", False, "a discharge scale (None or a ScaleConfig / dict) for "
-                      "task='dosing': the fills are weighed")
+                      "a dosing task: the fills are weighed")
         prm = sim.world.prm
         self.nominal = {"friction_pw": float(prm[L.K_MU_PW]),
                         "restitution_pw": sim.scene.restitution_pw}
@@ -297,9 +328,14 @@ class DosingTask:
     def _begin_fill(self, env) -> None:
         """Plant changes at the start of fill ``self.fill``: a lot change, the supply noise."""
         prm = env.sim.world.prm
+        new_lot = None
         if self.fill in self.lots:
+            new_lot = self.lots[self.fill]
+        while self.lot_times and self.clock >= self.lot_times[0][0]:
+            new_lot = self.lot_times.pop(0)[1]      # (two changes in one fill: the later holds)
+        if new_lot is not None:
             self.lot += 1
-            self.lot_factor = self.lots[self.fill]
+            self.lot_factor = new_lot
             e = min(0.99, self.nominal["restitution_pw"] * (2.0 - self.lot_factor))
             prm[L.K_ZETA_PW] = damping_ratio(e)
         self.friction_pw = self.nominal["friction_pw"] * self.lot_factor * \
@@ -325,20 +361,20 @@ class DosingTask:
         o, scale = self.opts, env.scale
         self.last_close = None
         reason = self.gate.update(span, cmd.amplitude, self.scale_still(scale))
+        self.clock += span
         rew = 0.0
         # the fill_* keys are 0 / False except in the interval of a close (NaN would make
         # two identical steps' infos compare unequal)
         terms = {"fill_closed": False, "fill_target": 0.0, "fill_delivered": 0.0,
                  "fill_reading": 0.0, "fill_time": 0.0, "fill_within": False,
-                 "fill_mpd": 0.0, "fill_timeout": False, "reward_time": 0.0, "reward_error": 0.0,
-                 "reward_underfill": 0.0}
+                 "fill_mpd": 0.0, "fill_timeout": False, "fill_short": False,
+                 "reward_time": 0.0, "reward_error": 0.0, "reward_underfill": 0.0}
         if reason is not None:
             target, mass = self.value, float(scale.landed_mass)
             mpd = max_permissible_deviation(target, self.particle_mass, o.class_factor)
             t_fill = self.gate.elapsed
-            r_time = -o.time_weight * t_fill
-            r_err = -o.error_weight * abs(mass - target) / self.particle_mass
-            r_under = -3.0 * o.error_weight * max(0.0, target - mpd - mass) / self.particle_mass
+            r_time, r_err, r_under = fill_reward(o, t_fill, mass, target, mpd,
+                                                 self.particle_mass)
             rew = r_time + r_err + r_under
             rec = {"fill": self.fill, "target": target, "delivered": mass,
                    "reading": float(scale.reading), "time": t_fill, "mpd": mpd,
@@ -349,7 +385,7 @@ class DosingTask:
             terms.update(fill_closed=True, fill_target=target, fill_delivered=mass,
                          fill_reading=rec["reading"], fill_time=t_fill,
                          fill_within=bool(rec["within"]), fill_mpd=mpd,
-                         fill_timeout=rec["timeout"],
+                         fill_timeout=rec["timeout"], fill_short=bool(mass < target - mpd),
                          reward_time=r_time, reward_error=r_err, reward_underfill=r_under)
             scale.tare()                             # the container leaves
             if env.sim.scene.has_hopper:
@@ -382,10 +418,13 @@ class DosingTask:
         return self.value / self.opts.target_range[1]
 
     def sensor_entries(self, cfg) -> list:
-        """target / M_hi, time into the fill / timeout, fill index / fills, and the lip
-        laser's bed height / (10 r) (the suite's laser model, read once per interval)."""
-        return [self.scaled_value(cfg), self.gate.elapsed / self.opts.timeout,
-                self.fill / self.opts.fills, self.lip / self.height_scale]
+        """target / M_hi, time into the fill / timeout, fill index / fills (with ``duration
+        > 0``: time into the episode / duration), and the lip laser's bed height / (10 r)
+        (the suite's laser model, read once per interval)."""
+        o = self.opts
+        progress = self.clock / o.duration if o.duration > 0 else self.fill / o.fills
+        return [self.scaled_value(cfg), self.gate.elapsed / o.timeout, progress,
+                self.lip / self.height_scale]
 
     def read_lip(self, env) -> None:
         h = laser_height(env.sim, self.lip_x)
@@ -400,9 +439,23 @@ class DosingTask:
 DosingConfig.TASK_CLASS = DosingTask
 
 
+def fill_reward(opts: DosingConfig, fill_time: float, mass: float, target: float, mpd: float,
+                particle_mass: float) -> tuple[float, float, float]:
+    """The reward of one closed fill as (time, error, underfill) terms (their sum is the
+    reward; module docstring): ``"penalty"``: -c_t T, -c_e |M - M*| / m_p and
+    -3 c_e max(0, M* - MPD - M) / m_p; ``"good_fills"``: 0, +1 when |M - M*| <= MPD (else
+    0), -1 when M < M* - MPD (else 0).  Masses in kg, ``fill_time`` in s."""
+    if opts.objective == "good_fills":
+        return 0.0, 1.0 if abs(mass - target) <= mpd else 0.0, \
+            -1.0 if mass < target - mpd else 0.0
+    return (-opts.time_weight * fill_time,
+            -opts.error_weight * abs(mass - target) / particle_mass,
+            -3.0 * opts.error_weight * max(0.0, target - mpd - mass) / particle_mass)
+
+
 # the task's benchmark entries, registered by vibrogym.benchmark (see its end)
 METRIC_RECORD = ("fill_closed", "fill_target", "fill_delivered", "fill_time", "fill_within",
-                 "fill_mpd", "fill_timeout", "particle_mass")
+                 "fill_mpd", "fill_timeout", "fill_short", "particle_mass")
 # (J_ref, J_random) at medium on test_interp: agents/dosing_reference.DosingReference() over 6
 # episodes (sd 7.08), random_policy(seed=0) over 4 (sd 24.1), evaluation seeds 10000..;
 # python benchmarks/dosing_gates.py (docs/tasks.md, VibroDosing-v0)
@@ -412,18 +465,25 @@ REFERENCE = (-14.983, -246.585)
 def episode_metrics(episode) -> dict:
     """Per episode over its closed fills: ``mean_fill_time`` (s), ``within_tolerance``
     (fraction of fills with |M - M*| <= MPD), ``mean_bias`` (kg, mean M - M*),
-    ``bias_over_mpd`` (mean bias / mean MPD), ``timeouts`` (fraction), ``fills``."""
+    ``bias_over_mpd`` (mean bias / mean MPD), ``timeouts`` (fraction), ``fills``,
+    ``good_fills`` (fills within the MPD), ``short_fills`` (fills short by more than the
+    MPD) and ``good_fills_per_min`` (good fills per minute of closed fills)."""
     info = episode.info
     closed = np.asarray(info["fill_closed"], dtype=bool)
     if not closed.any():
         return {"mean_fill_time": math.nan, "within_tolerance": math.nan, "mean_bias": math.nan,
-                "bias_over_mpd": math.nan, "timeouts": math.nan, "fills": 0}
+                "bias_over_mpd": math.nan, "timeouts": math.nan, "fills": 0,
+                "good_fills": 0, "short_fills": 0, "good_fills_per_min": math.nan}
     target = np.asarray(info["fill_target"], dtype=float)[closed]
     delivered = np.asarray(info["fill_delivered"], dtype=float)[closed]
     mpd = np.asarray(info["fill_mpd"], dtype=float)[closed]     # at the episode's class
+    times = np.asarray(info["fill_time"], dtype=float)[closed]
+    within = np.asarray(info["fill_within"], dtype=bool)[closed]
     bias = float(np.mean(delivered - target))
-    return {"mean_fill_time": float(np.mean(np.asarray(info["fill_time"], dtype=float)[closed])),
-            "within_tolerance": float(np.mean(np.asarray(info["fill_within"], dtype=bool)[closed])),
+    return {"mean_fill_time": float(np.mean(times)),
+            "within_tolerance": float(np.mean(within)),
             "mean_bias": bias, "bias_over_mpd": bias / float(np.mean(mpd)),
             "timeouts": float(np.mean(np.asarray(info["fill_timeout"], dtype=bool)[closed])),
-            "fills": int(closed.sum())}
+            "fills": int(closed.sum()), "good_fills": int(within.sum()),
+            "short_fills": int(np.sum(delivered < target - mpd)),
+            "good_fills_per_min": float(60.0 * within.sum() / times.sum())}

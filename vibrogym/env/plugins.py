@@ -45,6 +45,7 @@ TASK_PLUGINS = {
     "surge": "vibrogym.env.surge:SurgeConfig",
     "resonant_drive": "vibrogym.env.resonant_drive_task:ResonantDriveConfig",
     "dosing": "vibrogym.env.dosing:DosingConfig",
+    "dosing_line": "vibrogym.env.dosing_line:DosingLineConfig",
 }
 
 

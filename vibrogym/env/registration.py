@@ -2,7 +2,8 @@
 
 Registers ``VibroConveyor-v0`` (setpoint tracking),
 ``VibroConveyorThroughput-v0`` (throughput; kept for one version, replaced by
-``VibroSurge-v0``), ``VibroDosing-v0`` (batch dosing, :mod:`vibrogym.env.dosing`), ``VibroFeedRate-v0`` (feed-rate control, :mod:`vibrogym.env.feed_rate`),
+``VibroSurge-v0``), ``VibroDosing-v0`` (batch dosing, :mod:`vibrogym.env.dosing`),
+``VibroDosing-v1`` (the same plant scored as a filling line, :mod:`vibrogym.env.dosing_line`), ``VibroFeedRate-v0`` (feed-rate control, :mod:`vibrogym.env.feed_rate`),
 ``VibroResonantDrive-v0`` (resonant drive, :mod:`vibrogym.env.resonant_drive_task`) and
 ``VibroSurge-v0`` (steady output from random dumps, :mod:`vibrogym.env.surge`) with their entry point, the native
 vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
@@ -27,6 +28,7 @@ ENV_IDS = {
     "VibroResonantDrive-v0": {"task": "resonant_drive", "control_interval": 0.05,
                               "frequency_range": (80.0, 120.0)},
     "VibroDosing-v0": {"task": "dosing", "control_interval": 0.05},
+    "VibroDosing-v1": {"task": "dosing_line", "control_interval": 0.05},
     "VibroSurge-v0": {"task": "surge", "control_interval": 0.1},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 600 x 0.05 s = 30 s
@@ -34,6 +36,8 @@ EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200,   # ... 
                  # VibroDosing-v0: 4 fills of at most 5 s (100 x 0.05 s) each; the env terminates
                  # when the last fill closes, so the limit never cuts a fill short
                  "VibroDosing-v0": 400,
+                 # VibroDosing-v1: 120 s of back-to-back fills (vibrogym.env.dosing_line)
+                 "VibroDosing-v1": 2400,
                  "VibroSurge-v0": 300}                                     # 300 x 0.1 s, ~10 dumps
 # the same per task name (the env's ``task`` kwarg), for an env built without an id
 TASK_EPISODE_STEPS = {kw["task"]: EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS)
@@ -50,6 +54,7 @@ REWARD_THRESHOLDS = {
     "VibroFeedRate-v0": -69.38,      # FeedRateReference, medium / test_interp, 10 episodes
     "VibroResonantDrive-v0": -171.38,  # ResonantCascade, medium / test_interp, 50 episodes
     "VibroDosing-v0": -14.983,
+    "VibroDosing-v1": None,          # not measured on 50 episodes yet
     "VibroSurge-v0": -122.33,    # SurgeLevelP, medium / test_interp, 50 episodes
 }
 
