@@ -42,6 +42,7 @@ import numba as nb
 from gymnasium.utils.performance import benchmark_step, benchmark_vector_step
 
 import vibrogym  # noqa: F401
+from vibrogym.studies.bench import machine_info
 
 ENV_ID = "vibrogym:VibroConveyor-v0"
 ROOT_DOCS = Path(__file__).resolve().parents[1] / "docs"
@@ -241,8 +242,8 @@ def main_tasks(args):
         f"\n\n`python benchmarks/env_speed.py {' '.join(args.argv)}` "
         f"({time.strftime('%Y-%m-%d', time.gmtime())}; {args.seconds:g} s timing window per "
         f"case; load average at the end {load[0]:.2f} / {load[1]:.2f} / {load[2]:.2f} "
-        f"(1 / 5 / 15 min) on {os.cpu_count()} cores: the machine is shared, so these are "
-        "lower bounds).")
+        f"(1 / 5 / 15 min) on {os.cpu_count()} cores of an {machine_info()['cpu']}: the "
+        "machine is shared, so these are lower bounds).")
     replace_block(args.markdown or ROOT_DOCS / "speed.md", "task-speed", text)
     print(text)
     return 0
