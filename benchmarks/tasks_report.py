@@ -26,6 +26,12 @@ A task without difficulty levels (``VibroConveyor-v0``: not a plugin task) runs 
 reference meets the spec at easy; (3) S(oracle) >= 120; (4) sd(reference returns) < 10 %
 of J_ref - J_random.
 
+**Parallel.** ``--shard K/N`` runs only every N-th batch (those with index = K mod N) of
+the plan, so N processes with K = 0 .. N-1 share the work of one plan on N cores (they
+append to the same ``--data`` file under a lock, and a shard writes no docs); a last
+run without ``--shard`` adds what is left (the best constant's episodes, when the shards
+finished their search at different times) and writes the summaries.
+
 **Resumable.** Every evaluation is a batch of ``--batch`` consecutive episodes
 (``evaluate(..., start=k0, episodes=b)``; batches concatenate to one evaluation of all
 episodes) appended as one JSON line to ``--data`` (default
@@ -42,6 +48,7 @@ the plan (episodes per task) is printed first.
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
 import sys
@@ -91,6 +98,10 @@ class Store:
     def __init__(self, path: Path):
         self.path = Path(path)
         self.records = {}
+        self.refresh()
+
+    def refresh(self) -> None:
+        """Read the file again (other shards may have added batches)."""
         if self.path.exists():
             for line in self.path.read_text().splitlines():
                 if line.strip():
@@ -116,9 +127,11 @@ class Store:
         rec = json.loads(json_text(rec))
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "a") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)         # one whole line at a time (--shard)
             fh.write(json.dumps(rec) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
+            fcntl.flock(fh, fcntl.LOCK_UN)
         self.records[self.key(**k)] = rec
         return rec
 
@@ -386,7 +399,19 @@ def main(argv=None) -> int:
     p.add_argument("--markdown", default=None,
                    help=f"Markdown file whose '{BLOCK}' block gets the table (default {TASKS_MD})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--shard", default=None, metavar="K/N",
+                   help="run only the batches with index = K mod N (N parallel processes; "
+                        "writes no docs: finish with a run without --shard)")
     args = p.parse_args(argv)
+    shard = None
+    if args.shard is not None:
+        try:
+            k_shard, n_shard = (int(v) for v in args.shard.split("/"))
+        except ValueError:
+            p.error(f"--shard {args.shard!r}: K/N with integers 0 <= K < N")
+        if not 0 <= k_shard < n_shard:
+            p.error(f"--shard {args.shard!r}: K/N with integers 0 <= K < N")
+        shard = (k_shard, n_shard)
     args.argv = argv
     q = args.quick
     args.episodes = args.episodes or (2 if q else 50)
@@ -399,6 +424,8 @@ def main(argv=None) -> int:
     data = Path(args.data or (QUICK_DATA if q else DATA))
     out_json = args.json or (None if q else GATES_JSON)
     out_md = args.markdown or (None if q else TASKS_MD)
+    if shard is not None:
+        out_json = out_md = None
     ids = args.tasks or list(TC.registered())
     for env_id in ids:
         if env_id not in TC.CONTROLLERS:
@@ -407,6 +434,9 @@ def main(argv=None) -> int:
     store = Store(data)
     tasks = [Task(env_id, args) for env_id in ids]
     plan = {t.env_id: t.jobs_phase1() for t in tasks}
+    if shard is not None:
+        plan = {e: [j for i, j in enumerate(jobs) if i % shard[1] == shard[0]]
+                for e, jobs in plan.items()}
     extra = {t.env_id: max(0, args.episodes - args.search_episodes) for t in tasks}
     total = sum(n for jobs in plan.values() for *_, n in jobs) + sum(extra.values())
     for t in tasks:
@@ -428,9 +458,13 @@ def main(argv=None) -> int:
             run_job(t, store, job)
             if bar is not None:
                 bar.update(job[-1])
+        store.refresh()
         best, _ = best_constant(t, store)
         if best is not None:
-            for job in t.jobs_best_constant(best):
+            jobs = t.jobs_best_constant(best)
+            if shard is not None:
+                jobs = [j for i, j in enumerate(jobs) if i % shard[1] == shard[0]]
+            for job in jobs:
                 counted = job[2] + job[3] <= args.search_episodes    # run in the search
                 run_job(t, store, job)
                 if bar is not None and not counted:
