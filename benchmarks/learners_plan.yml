@@ -56,6 +56,16 @@ tasks:
       sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
                        seeds: [0, 1, 2], eval_every: 2000, zero_init: true, critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+  VibroDosing-v1:        # the filling line (2400-step episodes): not trained yet
+    difficulties: [medium]
+    learners:
+      sac: {timesteps: 40000, seeds: [0]}
+      tqc: {timesteps: 40000, seeds: [0]}
+      ppo: {timesteps: 150000, seeds: [0]}
+      recurrentppo: {timesteps: 80000, seeds: [0]}
+      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
+                       seeds: [0, 1, 2], eval_every: 2000, zero_init: true, critic_burn_in: 2000,
+                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
   VibroSurge-v0:         # 0.1 s intervals
     difficulties: [medium]
     learners:

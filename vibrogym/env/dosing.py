@@ -456,10 +456,11 @@ def fill_reward(opts: DosingConfig, fill_time: float, mass: float, target: float
 # the task's benchmark entries, registered by vibrogym.benchmark (see its end)
 METRIC_RECORD = ("fill_closed", "fill_target", "fill_delivered", "fill_time", "fill_within",
                  "fill_mpd", "fill_timeout", "fill_short", "particle_mass")
-# (J_ref, J_random) at medium on test_interp: agents/dosing_reference.DosingReference() over 6
-# episodes (sd 7.08), random_policy(seed=0) over 4 (sd 24.1), evaluation seeds 10000..;
-# python benchmarks/dosing_gates.py (docs/tasks.md, VibroDosing-v0)
-REFERENCE = (-14.983, -246.585)
+# (J_ref, J_random) at medium on test_interp: agents/dosing_reference.DosingReference() and
+# random_policy(seed=0) over 50 episodes each (seeds 10000-10049; episode sd 6.44 and 36.75),
+# python benchmarks/tasks_report.py --tasks VibroDosing-v0 (2026-12-18; docs/tasks.md; the
+# first values, 6 and 4 episodes of benchmarks/dosing_gates.py, were -14.983, -246.585)
+REFERENCE = (-15.514, -248.957)
 
 
 def episode_metrics(episode) -> dict:

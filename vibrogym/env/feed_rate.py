@@ -372,10 +372,11 @@ def flow_metrics(mass_flow, setpoint, time, flow_high=FLOW_RANGE[1],
 # the task's benchmark entries, registered by vibrogym.benchmark (see its end)
 ENV_ID = "VibroFeedRate-v0"
 METRIC_RECORD = METRIC_KEYS
-# (J_ref, J_random) at medium on test_interp: 10 episodes (seeds 10000-10009) of
-# benchmarks/tasks_report.py; agents/feed_rate_reference.FeedRateReference() (episode sd
-# 9.1) and random_policy(seed=0); docs/tasks.md
-REFERENCE = (-69.38, -265.12)
+# (J_ref, J_random) at medium on test_interp: 50 episodes (seeds 10000-10049) of
+# benchmarks/tasks_report.py (2026-12-18); agents/feed_rate_reference.FeedRateReference()
+# (episode sd 12.1) and random_policy(seed=0) (sd 83.3); docs/tasks.md (the 10-episode
+# values of 2026-12-17 were -69.38, -265.12)
+REFERENCE = (-68.62, -233.37)
 
 
 def episode_metrics(episode) -> dict:

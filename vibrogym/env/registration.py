@@ -51,9 +51,9 @@ TASK_EPISODE_STEPS = {kw["task"]: EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS)
 REWARD_THRESHOLDS = {
     "VibroConveyor-v0": -7.382,
     "VibroConveyorThroughput-v0": None,      # no classical reference (replaced by VibroSurge-v0)
-    "VibroFeedRate-v0": -69.38,      # FeedRateReference, medium / test_interp, 10 episodes
+    "VibroFeedRate-v0": -68.62,      # FeedRateReference, medium / test_interp, 50 episodes
     "VibroResonantDrive-v0": -171.38,  # ResonantCascade, medium / test_interp, 50 episodes
-    "VibroDosing-v0": -14.983,
+    "VibroDosing-v0": -15.514,       # DosingReference, medium / test_interp, 50 episodes
     "VibroDosing-v1": None,          # not measured on 50 episodes yet
     "VibroSurge-v0": -122.33,    # SurgeLevelP, medium / test_interp, 50 episodes
 }
