@@ -14,8 +14,9 @@ For every task of ``agents/task_controllers.CONTROLLERS`` (or ``--tasks``) it ev
   ``--search-episodes`` episodes, then the best of them (by mean return) on all
   ``--episodes`` (its search episodes are reused: a slight selection bias in its favour,
   which makes gate 1 stricter, not looser);
-* J_ref: the registry's reference; its seed spread = the standard deviation of its
-  episode returns (ddof 0);
+* J_ref: the registry's reference; its seed spread = how much the ``--episodes`` mean
+  moves between evaluation seeds, sd(episode returns, ddof 0) / sqrt(episodes) (the
+  episodes are independent draws); the sd of single episodes is reported beside it;
 * the oracle (when registered);
 * the reference at ``difficulty="easy"``: its mean physical metrics against the task's
   ``spec`` (``agents/task_controllers``).
@@ -23,8 +24,9 @@ For every task of ``agents/task_controllers.CONTROLLERS`` (or ``--tasks``) it ev
 A task without difficulty levels (``VibroConveyor-v0``: not a plugin task) runs at
 ``difficulty=None`` for both "medium" and "easy" (one evaluation serves both).  Score S =
 100 (J - J_random) / (J_ref - J_random).  Gates: (1) S(best constant) <= 50; (2) the
-reference meets the spec at easy; (3) S(oracle) >= 120; (4) sd(reference returns) < 10 %
-of J_ref - J_random.
+reference meets the spec at easy; (3) S(oracle) >= 120; (4) the seed spread of J_ref <
+10 % of J_ref - J_random (the research note's wording, ``../shared/research/control_tasks.md``
+section 6; docs/tasks.md says why this reading and gives the per-episode one too).
 
 **Parallel.** ``--shard K/N`` runs only every N-th batch (those with index = K mod N) of
 the plan, so N processes with K = 0 .. N-1 share the work of one plan on N cores (they
@@ -147,6 +149,7 @@ class Task:
         self.medium, self.easy = level(env_id, "medium"), level(env_id, "easy")
         self.constants = TC.constants(env_id)[:2 if args.quick else None]
         self.missing = {}                 # role -> why it is not evaluated
+        self.best_planned = False         # the best constant's batches are in the plan
         self.roles = set()                # the roles with a controller
         for role in TC.ROLES:
             try:
@@ -177,8 +180,20 @@ class Task:
             if role in self.roles:
                 out += [(role, self.medium, s, n) for s, n in batches(a.episodes, a.batch)]
         if "reference" in self.roles and self.easy != self.medium:
-            out += [("reference", self.easy, s, n) for s, n in batches(a.episodes, a.batch)]
+            out += [("reference", self.easy, s, n)
+                    for s, n in batches(a.spec_episodes, a.batch)]
         return out
+
+    def jobs_interleaved(self, store: "Store") -> list:
+        """Phase 1, and the best constant's batches when its search is already stored, in
+        the order of their first episode: an interrupted run then has every controller
+        measured on about as many episodes (a stable sort keeps the controllers' order)."""
+        jobs = self.jobs_phase1()
+        best, _ = best_constant(self, store)
+        self.best_planned = best is not None
+        if best is not None:
+            jobs += [j for j in self.jobs_best_constant(best) if j not in jobs]
+        return sorted(jobs, key=lambda j: j[2])
 
     def jobs_best_constant(self, best: int) -> list:
         return [(f"constant:{best}", self.medium, s, n)
@@ -237,22 +252,25 @@ def _gate(value, passed, text):
     return {"value": value, "passed": passed, "text": text}
 
 
-def gate_window(j_ref, j_oracle, j_constant, ref_std) -> dict | None:
+def gate_window(j_ref, j_oracle, j_constant, ref_std, episodes=1) -> dict | None:
     """The range of D = J_ref - J_random in which gates 1, 3 and 4 can hold together.
 
     With S = 100 (J - J_random) / D: gate 1 (S(best constant) <= 50) holds iff
     D <= 2 (J_ref - J_const); gate 3 (S(oracle) >= 120) iff D <= 5 (J_oracle - J_ref);
-    gate 4 (sd(J_ref) < 10 % of D) iff D > 10 sd.  So ``low`` = 10 sd, ``high`` = the
+    gate 4 read per episode (sd(J_ref episodes) < 10 % of D) iff D > 10 sd (the seed spread
+    of the n-episode J_ref, which the gate uses, needs only D > 10 sd / sqrt(n)).  So ``low`` = 10 sd, ``high`` = the
     smaller of the two upper bounds (``high_gate1``, ``high_gate3``), ``feasible`` =
-    low < high: when it is False no random baseline can pass all three, and the task (its
+    low < high (``low`` = 10 sd / sqrt(episodes), gate 4 as used; ``low_per_episode`` =
+    10 sd and ``feasible_per_episode`` for the stricter reading): when it is False no random baseline can pass all three, and the task (its
     disturbances or sensing) must widen the oracle's or the constant's gap to the reference.
     None when a number is missing."""
     if None in (j_ref, j_oracle, j_constant, ref_std):
         return None
     h1, h3 = 2.0 * (j_ref - j_constant), 5.0 * (j_oracle - j_ref)
-    low, high = 10.0 * ref_std, min(h1, h3)
+    low, high = 10.0 * ref_std / np.sqrt(max(1, episodes)), min(h1, h3)
     return {"low": low, "high": high, "high_gate1": h1, "high_gate3": h3,
-            "feasible": bool(low < high)}
+            "feasible": bool(low < high), "low_per_episode": 10.0 * ref_std,
+            "feasible_per_episode": bool(10.0 * ref_std < high)}
 
 
 def summarise(task: Task, store: Store) -> dict:
@@ -262,7 +280,7 @@ def summarise(task: Task, store: Store) -> dict:
         if "reference" in task.roles else None
     orc = collect(task, store, "oracle", task.medium, a.episodes) \
         if "oracle" in task.roles else None
-    ref_easy = collect(task, store, "reference", task.easy, a.episodes) \
+    ref_easy = collect(task, store, "reference", task.easy, a.spec_episodes) \
         if "reference" in task.roles else None
     best, search = best_constant(task, store)
     const = None if best is None else \
@@ -281,6 +299,25 @@ def summarise(task: Task, store: Store) -> dict:
                        100.0 * c["std_return"] / np.sqrt(max(1, len(c["returns"])))
                        / abs(j["reference"] - j["random"]))
                 for name, c in (("best_constant", const), ("oracle", orc), ("reference", ref))}
+    # gate 4, "the seed spread of J_ref" (docs/tasks.md, research note section 6): how much
+    # the n-episode mean J_ref moves from one evaluation seed to another, sd / sqrt(n) of
+    # the episodes (they are independent draws); `spread` (single episodes) is the
+    # stricter reading, recorded beside it
+    seed_spread = None if spread is None else spread / np.sqrt(max(1, len(ref["returns"])))
+    # paired differences from the reference on the same episodes (same seeds and piles):
+    # mean and its standard error, in return units and in score points
+    paired = {}
+    for name, c in (("best_constant", const), ("oracle", orc)):
+        if c is None or ref is None or len(c["returns"]) != len(ref["returns"]):
+            paired[name] = None
+            continue
+        diff = np.asarray(c["returns"]) - np.asarray(ref["returns"])
+        se = float(diff.std(ddof=1) / np.sqrt(diff.size)) if diff.size > 1 else None
+        span = None if j["random"] is None or j["reference"] == j["random"] else \
+            abs(j["reference"] - j["random"])
+        paired[name] = {"mean": float(diff.mean()), "se": se,
+                        "score_mean": None if span is None else 100.0 * float(diff.mean()) / span,
+                        "score_se": None if span is None or se is None else 100.0 * se / span}
     spec_fn = TC.spec(task.env_id)
     if ref_easy is None or spec_fn is None:
         spec_met, spec_text = None, ("no spec defined in agents/task_controllers.py"
@@ -296,8 +333,10 @@ def summarise(task: Task, store: Store) -> dict:
         "oracle_score_ge_120": _gate(s_orc, None if s_orc is None else s_orc >= 120,
                                      "S(oracle) >= 120" + (f" ({task.missing['oracle']})"
                                                            if "oracle" in task.missing else "")),
-        "reference_spread_lt_10pct": _gate(spread, None if spread is None else spread < 0.1,
-                                           "sd(J_ref episodes) < 10 % of J_ref - J_random"),
+        "reference_spread_lt_10pct": _gate(
+            seed_spread, None if seed_spread is None else seed_spread < 0.1,
+            f"seed spread of J_ref (sd / sqrt({a.episodes}) of its episodes) < 10 % of "
+            "J_ref - J_random"),
     }
     parts = [c for c in (rand, ref, orc, const) + ((ref_easy,) if task.easy != task.medium
                                                     else ()) if c is not None]
@@ -305,9 +344,12 @@ def summarise(task: Task, store: Store) -> dict:
     return {
         "env_id": task.env_id, "difficulty": task.medium, "easy_difficulty": task.easy,
         "plant_split": SPLIT, "episodes": a.episodes, "search_episodes": a.search_episodes,
+        "spec_episodes": a.spec_episodes,
         "env_kwargs": task.kwargs_key, "J": j, "scores": scores,
         "reference_std": None if ref is None else ref["std_return"],
+        "reference_episode_spread": spread,
         "score_se": score_se,
+        "paired": paired,
         "best_constant": {"index": best, "action": None if best is None else task.constants[best],
                           "search_means": search, "constants": task.constants},
         "reference_easy": None if ref_easy is None else
@@ -319,7 +361,8 @@ def summarise(task: Task, store: Store) -> dict:
                                                      ("reference", ref), ("oracle", orc))
                      if c is not None},
         "gate_window": gate_window(j["reference"], j["oracle"], j["best_constant"],
-                                   None if ref is None else ref["std_return"]),
+                                   None if ref is None else ref["std_return"],
+                                   0 if ref is None else len(ref["returns"])),
         "gates": gates, "all_gates_passed": complete and all(g["passed"] for g in gates.values()),
         "missing": task.missing,
         "reward_threshold_measured": j["reference"],
@@ -339,7 +382,8 @@ def _g(gate):
 def markdown(summaries: list, args, eval_wall: float) -> str:
     rows = ["| task | difficulty / split | episodes | J_random | best constant: J (S) | "
             "reference: J (sd) | oracle: J (S) | 1: S(const) <= 50 | 2: spec at easy | "
-            "3: S(oracle) >= 120 | 4: sd < 10 % |", "|" + "---|" * 11]
+            "3: S(oracle) >= 120 | 4: seed spread of J_ref < 10 % (single episodes) |",
+            "|" + "---|" * 11]
     for s in summaries:
         j, sc, g = s["J"], s["scores"], s["gates"]
         rows.append(
@@ -348,11 +392,13 @@ def markdown(summaries: list, args, eval_wall: float) -> str:
             f"({_f(sc['best_constant'], '{:.0f}')}) | {_f(j['reference'])} "
             f"({_f(s['reference_std'])}) | {_f(j['oracle'])} ({_f(sc['oracle'], '{:.0f}')}) | "
             f"{_g(g['best_constant_score_le_50'])} | {_g(g['reference_spec_at_easy'])} | "
-            f"{_g(g['oracle_score_ge_120'])} | {_g(g['reference_spread_lt_10pct'])} |")
+            f"{_g(g['oracle_score_ge_120'])} | {_g(g['reference_spread_lt_10pct'])} "
+            f"({_f(g['reference_spread_lt_10pct']['value'], '{:.1%}')} "
+            f"({_f(s.get('reference_episode_spread'), '{:.1%}')})) |")
     notes = []
     for s in summaries:
         g = s["gates"]
-        spread = g["reference_spread_lt_10pct"]["value"]
+        spread = s.get("reference_episode_spread")
         se = s.get("score_se") or {}
         w = s.get("gate_window")
         window = "" if w is None or s["J"]["random"] is None else (
@@ -360,14 +406,22 @@ def markdown(summaries: list, args, eval_wall: float) -> str:
             f"{w['high']:.1f} (gate 1 <= {w['high_gate1']:.1f}, gate 3 <= {w['high_gate3']:.1f}, "
             f"gate 4 > {w['low']:.1f}): "
             + (f"{'empty' if not w['feasible'] else 'open'}; measured "
-               f"{s['J']['reference'] - s['J']['random']:.1f}."))
+               f"{s['J']['reference'] - s['J']['random']:.1f}; gate 4 read per episode "
+               f"needs > {w.get('low_per_episode', w['low']):.1f} ("
+               f"{'open' if w.get('feasible_per_episode', w['feasible']) else 'empty'})."))
         notes.append(f"* `{s['env_id']}`: spec at easy ({s['easy_difficulty'] or 'no levels'}): "
                      f"{g['reference_spec_at_easy']['text']}; reference sd / (J_ref - J_random) "
                      f"= {_f(spread, '{:.3f}')} per episode, "
                      f"{_f(None if se.get('reference') is None else se['reference'] / 100, '{:.3f}')}"
                      f" for the {s['episodes']}-episode mean; standard errors of S: best constant "
                      f"{_f(se.get('best_constant'), '{:.1f}')}, oracle "
-                     f"{_f(se.get('oracle'), '{:.1f}')}; best constant "
+                     f"{_f(se.get('oracle'), '{:.1f}')}; "
+                     + "".join(f"{name.replace('_', ' ')} - reference on the same episodes "
+                               f"{pr['mean']:+.2f} +- {_f(pr['se'])} "
+                               f"({pr['score_mean']:+.1f} score points); "
+                               for name, pr in (s.get("paired") or {}).items()
+                               if pr is not None and pr["score_mean"] is not None)
+                     + "best constant "
                      f"{s['best_constant']['action']}; "
                      + ("; ".join(f"{k}: {v}" for k, v in s["missing"].items()) or "all roles "
                         "registered")
@@ -391,6 +445,9 @@ def main(argv=None) -> int:
                    help="evaluation episodes per controller (default 50; --quick 2)")
     p.add_argument("--search-episodes", type=int, default=None,
                    help="episodes per constant in the search (default 5; --quick 1)")
+    p.add_argument("--spec-episodes", type=int, default=None,
+                   help="episodes of the reference at easy for the spec (gate 2; default: "
+                        "--episodes)")
     p.add_argument("--batch", type=int, default=None,
                    help="episodes per stored batch (default 5; --quick 1)")
     p.add_argument("--quick", action="store_true", help="tiny tasks (smoke_kwargs) for a test")
@@ -421,6 +478,9 @@ def main(argv=None) -> int:
         if getattr(args, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be >= 1")
     args.search_episodes = min(args.search_episodes, args.episodes)
+    args.spec_episodes = args.spec_episodes or args.episodes
+    if args.spec_episodes < 1:
+        p.error("--spec-episodes must be >= 1")
     data = Path(args.data or (QUICK_DATA if q else DATA))
     out_json = args.json or (None if q else GATES_JSON)
     out_md = args.markdown or (None if q else TASKS_MD)
@@ -433,11 +493,12 @@ def main(argv=None) -> int:
                     f"(registered: {', '.join(TC.registered())})")
     store = Store(data)
     tasks = [Task(env_id, args) for env_id in ids]
-    plan = {t.env_id: t.jobs_phase1() for t in tasks}
+    plan = {t.env_id: t.jobs_interleaved(store) for t in tasks}
     if shard is not None:
         plan = {e: [j for i, j in enumerate(jobs) if i % shard[1] == shard[0]]
                 for e, jobs in plan.items()}
-    extra = {t.env_id: max(0, args.episodes - args.search_episodes) for t in tasks}
+    extra = {t.env_id: 0 if t.best_planned else max(0, args.episodes - args.search_episodes)
+             for t in tasks}
     total = sum(n for jobs in plan.values() for *_, n in jobs) + sum(extra.values())
     for t in tasks:
         n = sum(j[-1] for j in plan[t.env_id]) + extra[t.env_id]
@@ -460,7 +521,7 @@ def main(argv=None) -> int:
                 bar.update(job[-1])
         store.refresh()
         best, _ = best_constant(t, store)
-        if best is not None:
+        if best is not None and not t.best_planned:
             jobs = t.jobs_best_constant(best)
             if shard is not None:
                 jobs = [j for i, j in enumerate(jobs) if i % shard[1] == shard[0]]

@@ -6,6 +6,7 @@ the controller registry, and the gates report's --quick run.
 
 Each id runs in its tiny version (``agents.task_controllers.smoke_kwargs``: few particles,
 soft contacts, five steps)."""
+import itertools
 import json
 import os
 import subprocess
@@ -333,12 +334,15 @@ def test_gate_window_matches_the_gates_over_random_baselines():
     # dosing's: empty
     assert not tr.gate_window(-14.98, -10.33, -33.45, 7.08)["feasible"]
     assert tr.gate_window(-1.0, None, -2.0, 0.1) is None
-    for j_ref, j_or, j_c, sd in ((-141.13, -72.72, -362.20, 32.18), (-69.38, -60.60, -214.11, 9.12),
-                                 (-10.0, -1.0, -80.0, 2.0)):
-        w = tr.gate_window(j_ref, j_or, j_c, sd)
+    cases = ((-141.13, -72.72, -362.20, 32.18), (-69.38, -60.60, -214.11, 9.12),
+             (-10.0, -1.0, -80.0, 2.0))
+    # gate 4 as the seed spread of an n-episode J_ref: sd / sqrt(n) < 10 % of D
+    for (j_ref, j_or, j_c, sd), n in itertools.product(cases, (1, 50)):
+        w = tr.gate_window(j_ref, j_or, j_c, sd, n)
+        assert w["low_per_episode"] == pytest.approx(10.0 * sd)
         for j_rand in np.linspace(j_ref - 2000.0, j_ref - 1e-3, 20001):
             d = j_ref - j_rand
             s_c, s_o = (100.0 * (j - j_rand) / d for j in (j_c, j_or))
-            all_pass = s_c <= 50 and s_o >= 120 and sd < 0.1 * d
+            all_pass = s_c <= 50 and s_o >= 120 and sd / np.sqrt(n) < 0.1 * d
             inside = w["low"] < d <= w["high"]
             assert all_pass == inside or abs(d - w["low"]) < 1e-6 or abs(d - w["high"]) < 1e-6
