@@ -44,6 +44,8 @@ class DosingLineConfig(DosingConfig):
 
 DosingLineConfig.TASK_CLASS = DosingTask
 
-# (J_ref, J_random) at medium on test_interp: not measured on the protocol's episodes yet
-# (benchmarks/tasks_report.py --tasks VibroDosing-v1)
-REFERENCE = None
+# (J_ref, J_random) at medium on test_interp: agents/dosing_reference.DosingReference() and
+# random_policy(seed=0) over 50 episodes each (seeds 10000-10049; episode sd 7.37 and 0),
+# python benchmarks/tasks_report.py --tasks VibroDosing-v1 --episodes 50 --search-episodes 1
+# --spec-episodes 10 (2026-12-18; docs/tasks.md)
+REFERENCE = (24.28, 0.0)

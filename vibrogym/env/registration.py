@@ -54,7 +54,7 @@ REWARD_THRESHOLDS = {
     "VibroFeedRate-v0": -68.62,      # FeedRateReference, medium / test_interp, 50 episodes
     "VibroResonantDrive-v0": -171.38,  # ResonantCascade, medium / test_interp, 50 episodes
     "VibroDosing-v0": -15.514,       # DosingReference, medium / test_interp, 50 episodes
-    "VibroDosing-v1": None,          # not measured on 50 episodes yet
+    "VibroDosing-v1": 24.28,         # DosingReference, medium / test_interp, 50 episodes
     "VibroSurge-v0": -122.33,    # SurgeLevelP, medium / test_interp, 50 episodes
 }
 
