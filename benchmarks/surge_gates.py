@@ -8,6 +8,8 @@ step).  Prints one JSON object per controller (mean return, its standard deviati
 episodes, the task's metrics) and, with ``--out``, writes them as a JSON list.
 
     python benchmarks/surge_gates.py --difficulty medium --split test_interp --episodes 4
+    python benchmarks/surge_gates.py --episodes 50 --controllers reference --steps 600 \
+        --task-options '{"supply_period": [12, 18]}' --out ref.json     # a design variant
 """
 from __future__ import annotations
 
@@ -57,14 +59,21 @@ def main(argv=None):
     p.add_argument("--episodes", type=int, default=4)
     p.add_argument("--controllers", default="random,constant1,constant2,constant3,reference,oracle")
     p.add_argument("--steps", type=int, default=EPISODE_STEPS[ENV_ID])
+    p.add_argument("--task-options", default=None,
+                   help="JSON object of SurgeConfig fields (the env's task_options), e.g. a variant")
     p.add_argument("--out", default=None)
     args = p.parse_args(argv)
+    task_kwargs = {}
+    if args.task_options:
+        task_kwargs["task_options"] = {k: tuple(v) if isinstance(v, list) else v
+                                       for k, v in json.loads(args.task_options).items()}
     makers = controllers(args.controllers.split(","))
     seeds = evaluation_seeds(0, args.episodes)
     jobs = [(name, k) for name in makers for k in range(args.episodes)]
     t0 = time.perf_counter()
     venv = VibroConveyorVectorEnv(len(jobs), max_episode_steps=None, **ENV_IDS[ENV_ID],
-                                  difficulty=args.difficulty, plant_split=args.split)
+                                  difficulty=args.difficulty, plant_split=args.split,
+                                  **task_kwargs)
     ctrls, obs = [], []
     for i, (name, k) in enumerate(jobs):
         c = makers[name]()
@@ -106,7 +115,8 @@ def main(argv=None):
                          {}, False, True)
             mets.append(metric_fn(ep))
         res = {"controller": name, "policy": repr(ctrls[idx[0]]), "difficulty": args.difficulty,
-               "plant_split": args.split, "episodes": len(idx),
+               "plant_split": args.split, "episodes": len(idx), "steps": args.steps,
+               "task_options": task_kwargs.get("task_options"),
                "mean_return": float(rets.mean()), "std_return": float(rets.std()),
                "returns": [round(float(v), 3) for v in rets],
                **{k: float(np.mean([m[k] for m in mets])) for k in mets[0]}}
