@@ -1,4 +1,4 @@
-"""Reference and oracle controllers of ``VibroSurge-v0`` (surge: steady output, random dumps).
+"""Reference and oracle controllers of ``VibroSurge-v0`` and ``-v1`` (steady output, random dumps).
 
 * :class:`SurgeLevelP` -- the **reference**: P-only averaging level control (the classic
   surge-vessel rule).  The hopper level L (particles) comes from the observation's
@@ -27,7 +27,7 @@
 * :data:`CONSTANTS` -- constant-policy candidates: 100 Hz at the flow map's amplitude for
   0.7, 0.85, 1, 1.15 and 1.3 x the nominal inflow.
 * :data:`TASK_ENTRY` -- this task's entry of ``agents/task_controllers.py`` (reference and
-  oracle factories, constants, the physical spec, tiny smoke kwargs).
+  oracle factories, constants, the physical spec, tiny smoke kwargs), for both versions.
 
 Controllers of the :class:`vibrogym.control.Controller` protocol.  SI units; levels and
 dumps in particles.
@@ -40,7 +40,8 @@ import numpy as np
 
 from agents.open_loop import drive_to_action, env_config
 
-__all__ = ["SurgeLevelP", "SurgeLevelPFF", "SurgeOracle", "FLOW_MAP", "CONSTANTS", "flow_to_amplitude",
+__all__ = ["SurgeLevelP", "SurgeLevelPFF", "SurgeOracle", "FLOW_MAP", "CONSTANTS", "SURGE_TASKS",
+           "flow_to_amplitude",
            "constant_actions", "make_reference", "make_oracle", "spec", "TASK_ENTRY"]
 
 # envs/surge.toml (fast preset, nominal plant p = 0.81), 100 Hz, 30 deg: steady discharge
@@ -50,6 +51,7 @@ FLOW_MAP = ((0.0, 2.0e-5), (0.0071, 3.0e-5), (0.0262, 4.0e-5), (0.0343, 5.0e-5),
             (0.0485, 6.5e-5), (0.0697, 8.0e-5), (0.0989, 1.0e-4), (0.1332, 1.3e-4),
             (0.1696, 1.7e-4), (0.1978, 2.2e-4))
 FREQUENCY = 100.0          # Hz, held by every controller here
+SURGE_TASKS = ("surge", "surge_small_dumps")   # VibroSurge-v0 and -v1 (the env's ``task``)
 CONSTANT_FACTORS = (0.7, 0.85, 1.0, 1.15, 1.3)
 
 
@@ -80,8 +82,8 @@ class _SurgeBase:
 
     def _setup(self, env):
         cfg = env_config(env)
-        if cfg.task != "surge":
-            raise ValueError(f"{type(self).__name__} needs a surge env (VibroSurge-v0)")
+        if cfg.task not in SURGE_TASKS:
+            raise ValueError(f"{type(self).__name__} needs a surge env (VibroSurge-v0 or -v1)")
         u = env.unwrapped
         self.env, self.cfg, self.u = env, cfg, u
         self.so = cfg.task_options

@@ -205,6 +205,7 @@ CONTROLLERS: dict[str, dict] = {
 # VibroSurge-v0 (branch surge): reference, oracle, constants, spec and smoke kwargs
 from agents import surge_reference  # noqa: E402
 CONTROLLERS["VibroSurge-v0"] = surge_reference.TASK_ENTRY
+CONTROLLERS["VibroSurge-v1"] = surge_reference.TASK_ENTRY     # smaller dumps, same controllers
 
 
 def registered() -> tuple:

@@ -76,6 +76,16 @@ tasks:
       sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
                        seeds: [0, 1, 2], eval_every: 2000, zero_init: true, critic_burn_in: 2000,
                        hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
+  VibroSurge-v1:         # dumps half the size, twice as often: not trained yet
+    difficulties: [medium]
+    learners:
+      sac: {timesteps: 30000, seeds: [0]}
+      tqc: {timesteps: 30000, seeds: [0]}
+      ppo: {timesteps: 100000, seeds: [0]}
+      recurrentppo: {timesteps: 60000, seeds: [0]}
+      sac_residual_c: {algo: sac, residual: reference, residual_scale: 0.25, timesteps: 20000,
+                       seeds: [0, 1, 2], eval_every: 2000, zero_init: true, critic_burn_in: 2000,
+                       hp: {gradient_steps: 8, learning_starts: 1000, use_sde_at_warmup: true}}
 quick:                       # --quick: a smoke run of the whole pipeline (tiny scene)
   tasks: [VibroConveyor-v0]
   episodes: 1

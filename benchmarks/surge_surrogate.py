@@ -25,12 +25,13 @@ M = 0.00606          # kg per particle (p = 0.81)
 
 def episode(policy, seed, C=80, size=(10, 40), interval=(2, 4), ratio=2.5, changing=True,
             spread=None, T=30.0, dt=0.1, level_noise=3.0, level_delay=2, gain_sd=0.1,
-            strata=0, segment=(8.0, 12.0)):
+            strata=0, segment=(8.0, 12.0), supply_max=None):
     """One episode; returns (return, spilt particles, starved s).  ``spread``: the first
     design (a stationary factor U(1 - spread, 1 + spread)) instead of ``ratio``.
     ``strata`` K > 0: the log-range is cut into K equal strata and every K consecutive
     segments visit each stratum once, in a random order (``SurgeConfig.supply_strata``).
-    ``segment``: the range (s) of a supply rate's duration before it is redrawn."""
+    ``segment``: the range (s) of a supply rate's duration before it is redrawn.
+    ``supply_max``: a cap on the factor (units of Q_nom; None: none)."""
     rng = np.random.default_rng(seed)
     order = []
 
@@ -42,7 +43,8 @@ def episode(policy, seed, C=80, size=(10, 40), interval=(2, 4), ratio=2.5, chang
             if not order:
                 order.extend(rng.permutation(strata))
             u = (order.pop(0) + u) / strata
-        return float(np.exp((2 * u - 1) * np.log(ratio)))
+        c = float(np.exp((2 * u - 1) * np.log(ratio)))
+        return c if supply_max is None else min(c, supply_max)
     seg_t, seg_c = [0.0], [factor()]
     while changing and seg_t[-1] < T + 5:
         seg_t.append(seg_t[-1] + rng.uniform(*segment))

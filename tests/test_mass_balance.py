@@ -52,7 +52,11 @@ CASES = [("VibroConveyor-v0", SMALL, "periodic"), ("VibroConveyor-v0", OPEN, "op
          ("VibroSurge-v0", dict(stiffness_scale=100.0, control_interval=0.02,
                                 scene_overrides=dict(n_particles=70, hopper_capacity=30),
                                 task_options=dict(dump_size=(10, 20), dump_interval=(0.1, 0.3))),
-          "surge")]
+          "surge"),
+         ("VibroSurge-v1", dict(stiffness_scale=100.0, control_interval=0.02,
+                                scene_overrides=dict(n_particles=70, hopper_capacity=30),
+                                task_options=dict(dump_size=(10, 20), dump_interval=(0.1, 0.3))),
+          "surge-small-dumps")]
 FED = ("hopper", "hopper-throughput", "feed-rate", "dosing", "dosing-line")
 
 
@@ -182,7 +186,7 @@ def test_single_env_mass_balance_holds_at_every_step_with_random_actions(env_id,
         assert info["mass_balance_counts"]["removed"] >= 2
     elif label in FED:
         assert dumped >= 2 and peak["falling"] > 0 and peak["scale"] > 0 and peak["hopper"] > 0
-    elif label == "surge":        # dumps by the task (counted into n above), onto a scale
+    elif label in ("surge", "surge-small-dumps"):   # the task dumps (counted in n), onto a scale
         assert n > sc.n_particles - 60 and peak["hopper"] > 0
     else:
         assert "scale_reading" not in info

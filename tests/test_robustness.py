@@ -83,6 +83,9 @@ SMALL = {"VibroConveyor-v0": dict(n_particles=8, stiffness_scale=100.0, control_
          # the surge task dumps into its own hopper (tests/test_mass_balance.py's tiny surge)
          "VibroSurge-v0": dict(stiffness_scale=100.0, control_interval=0.02,
                                scene_overrides=dict(n_particles=24, hopper_capacity=8),
+                               task_options=dict(dump_size=(2, 4), dump_interval=(0.1, 0.3))),
+         "VibroSurge-v1": dict(stiffness_scale=100.0, control_interval=0.02,
+                               scene_overrides=dict(n_particles=24, hopper_capacity=8),
                                task_options=dict(dump_size=(2, 4), dump_interval=(0.1, 0.3)))}
 OPTIONS = dict(flat_ratio=0.64, friction_pp=0.4, friction_pw=0.3, restitution_pp=0.5,
                restitution_pw=0.7, n_particles=10, trough_angle_deg=3.0)

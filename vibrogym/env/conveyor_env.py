@@ -53,7 +53,9 @@ class VibroConveyorEnv(gym.Env):
     blockages and tares, in :mod:`vibrogym.env.feed_rate` (docs/tasks.md).
     Task ``"surge"`` (``VibroSurge-v0``; scene ``surge``, ``obs_mode="sensors"``, kwargs
     ``difficulty``, ``task_options``): a steady output rate from random dumps into a finite
-    hopper (spill, starvation), in :mod:`vibrogym.env.surge` (docs/tasks.md).
+    hopper (spill, starvation), in :mod:`vibrogym.env.surge` (docs/tasks.md); task
+    ``"surge_small_dumps"`` (``VibroSurge-v1``) is the same with dumps half the size, twice
+    as often (:mod:`vibrogym.env.surge_small_dumps`).
     Tasks (``task``): ``"setpoint"`` (``VibroConveyor-v0``) -- make the
     conveying velocity track a setpoint with little drive effort, default on
     the shipped ``periodic`` bed (40 paper particles, a 10-diameter periodic
@@ -326,6 +328,13 @@ class VibroConveyorEnv(gym.Env):
       policy could score above S = 106.5 and a constant trickle scored 92 (docs/tasks.md).
       ``VibroDosing-v0`` is kept unchanged (its trajectories and returns are bit for bit
       those of the earlier build).
+    * v1 (``VibroSurge-v1``, 2026-12-18; task ``"surge_small_dumps"``,
+      :mod:`vibrogym.env.surge_small_dumps`): the surge plant of ``VibroSurge-v0`` with every
+      difficulty level's dump sizes and intervals halved (medium: 5-20 particles every 1-2 s;
+      the same mean inflow), for issue 15's gate 4: v0's reference, sized for its largest
+      dump, cannot follow supply rates above 2 Q_nom and spills, which spread its returns
+      (seed spread of J_ref 11.2 %).  Everything else is v0's; given v1's dumps, v0 runs the
+      same episode step for step.  ``VibroSurge-v0`` is kept unchanged.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}

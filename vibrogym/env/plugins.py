@@ -43,6 +43,7 @@ __all__ = ["TASK_PLUGINS", "plugin_config", "is_plugin", "merge_difficulty",
 TASK_PLUGINS = {
     "feed_rate": "vibrogym.env.feed_rate:FeedRateConfig",
     "surge": "vibrogym.env.surge:SurgeConfig",
+    "surge_small_dumps": "vibrogym.env.surge_small_dumps:SmallDumpSurgeConfig",
     "resonant_drive": "vibrogym.env.resonant_drive_task:ResonantDriveConfig",
     "dosing": "vibrogym.env.dosing:DosingConfig",
     "dosing_line": "vibrogym.env.dosing_line:DosingLineConfig",

@@ -5,7 +5,8 @@ Registers ``VibroConveyor-v0`` (setpoint tracking),
 ``VibroSurge-v0``), ``VibroDosing-v0`` (batch dosing, :mod:`vibrogym.env.dosing`),
 ``VibroDosing-v1`` (the same plant scored as a filling line, :mod:`vibrogym.env.dosing_line`), ``VibroFeedRate-v0`` (feed-rate control, :mod:`vibrogym.env.feed_rate`),
 ``VibroResonantDrive-v0`` (resonant drive, :mod:`vibrogym.env.resonant_drive_task`) and
-``VibroSurge-v0`` (steady output from random dumps, :mod:`vibrogym.env.surge`) with their entry point, the native
+``VibroSurge-v0`` (steady output from random dumps, :mod:`vibrogym.env.surge`) and ``VibroSurge-v1``
+(the same with dumps half the size, twice as often, :mod:`vibrogym.env.surge_small_dumps`) with their entry point, the native
 vector env as ``vector_entry_point``, ``max_episode_steps`` and ``reward_threshold``
 (:data:`REWARD_THRESHOLDS`).  ``gymnasium.make("vibrogym:VibroConveyor-v0")`` imports
 ``vibrogym`` first, so the ids resolve without a prior import (Gymnasium 1.x
@@ -30,6 +31,7 @@ ENV_IDS = {
     "VibroDosing-v0": {"task": "dosing", "control_interval": 0.05},
     "VibroDosing-v1": {"task": "dosing_line", "control_interval": 0.05},
     "VibroSurge-v0": {"task": "surge", "control_interval": 0.1},
+    "VibroSurge-v1": {"task": "surge_small_dumps", "control_interval": 0.1},
 }
 # per-id episode lengths (default MAX_EPISODE_STEPS): VibroFeedRate-v0 is 600 x 0.05 s = 30 s
 EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200,   # ... 200 x 0.05 s
@@ -38,7 +40,8 @@ EPISODE_STEPS = {"VibroFeedRate-v0": 600, "VibroResonantDrive-v0": 200,   # ... 
                  "VibroDosing-v0": 400,
                  # VibroDosing-v1: 120 s of back-to-back fills (vibrogym.env.dosing_line)
                  "VibroDosing-v1": 2400,
-                 "VibroSurge-v0": 300}                                     # 300 x 0.1 s, ~10 dumps
+                 "VibroSurge-v0": 300,                                     # 300 x 0.1 s, ~10 dumps
+                 "VibroSurge-v1": 300}                                     # 300 x 0.1 s, ~20 dumps
 # the same per task name (the env's ``task`` kwarg), for an env built without an id
 TASK_EPISODE_STEPS = {kw["task"]: EPISODE_STEPS.get(env_id, MAX_EPISODE_STEPS)
                       for env_id, kw in ENV_IDS.items()}
@@ -56,6 +59,7 @@ REWARD_THRESHOLDS = {
     "VibroDosing-v0": -15.514,       # DosingReference, medium / test_interp, 50 episodes
     "VibroDosing-v1": 24.28,         # DosingReference, medium / test_interp, 50 episodes
     "VibroSurge-v0": -122.33,    # SurgeLevelP, medium / test_interp, 50 episodes
+    "VibroSurge-v1": None,       # SurgeLevelP, medium / test_interp: being measured
 }
 
 

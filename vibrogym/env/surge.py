@@ -119,6 +119,7 @@ class SurgeConfig:
     horizon: float = 30.0                 # s, dump schedule drawn ahead (extended beyond as needed)
 
     # plugin attributes (vibrogym.env.plugins)
+    DIFFICULTY_TABLE = DIFFICULTY         # the levels' disturbances and sensing
     DEFAULT_SCENE = "surge"
     DEFAULT_OBS_MODE = "sensors"
     RESET_OPTIONS = ("disturbances",)
@@ -127,8 +128,9 @@ class SurgeConfig:
 
     def __post_init__(self):
         s = object.__setattr__
-        V.choice("task_options['difficulty']", self.difficulty, tuple(DIFFICULTY))
-        table = DIFFICULTY[self.difficulty]
+        levels = type(self).DIFFICULTY_TABLE      # a later version may ship its own table
+        V.choice("task_options['difficulty']", self.difficulty, tuple(levels))
+        table = levels[self.difficulty]
         for name in _TABLE_FIELDS:
             if getattr(self, name) is None:
                 s(self, name, table[name])
