@@ -37,6 +37,8 @@ def test_registration_and_table():
     u = gym.make("VibroSurge-v1", **TINY).unwrapped
     assert u.cfg.task == "surge_small_dumps" and isinstance(u.cfg.task_options,
                                                             SmallDumpSurgeConfig)
+    j_ref, j_random = benchmark.REFERENCES[("VibroSurge-v1", "medium", "test_interp")]
+    assert s1.reward_threshold == j_ref and j_random < j_ref < 0
     assert "VibroSurge-v1" in benchmark.METRICS
     assert benchmark.RESET_OPTIONS["VibroSurge-v1"](5) == {"pile_index": 101}
     assert CONTROLLERS["VibroSurge-v1"]["reference"] is CONTROLLERS["VibroSurge-v0"]["reference"]

@@ -59,7 +59,7 @@ REWARD_THRESHOLDS = {
     "VibroDosing-v0": -15.514,       # DosingReference, medium / test_interp, 50 episodes
     "VibroDosing-v1": 24.28,         # DosingReference, medium / test_interp, 50 episodes
     "VibroSurge-v0": -122.33,    # SurgeLevelP, medium / test_interp, 50 episodes
-    "VibroSurge-v1": None,       # SurgeLevelP, medium / test_interp: being measured
+    "VibroSurge-v1": -81.27,     # SurgeLevelP, medium / test_interp, 50 episodes
 }
 
 

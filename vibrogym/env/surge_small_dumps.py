@@ -56,6 +56,6 @@ class SmallDumpSurgeConfig(SurgeConfig):
 SmallDumpSurgeConfig.TASK_CLASS = SurgeTask
 
 # (J_ref, J_random) at medium on test_interp: agents/surge_reference.SurgeLevelP() and
-# random_policy(seed=0) over 50 episodes each (seeds 10000-10049), measured by
-# benchmarks/surge_gates.py (docs/tasks.md, VibroSurge-v1); None until measured
-REFERENCE = None
+# random_policy(seed=0) over 50 episodes each (seeds 10000-10049, held-out piles; episode sd
+# 53.7 and 58.2), benchmarks/data/surge_small_dumps/run.sh (2026-12-18; docs/tasks.md)
+REFERENCE = (-81.27, -172.54)
