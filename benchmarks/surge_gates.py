@@ -110,11 +110,16 @@ def main(argv=None):
     p.add_argument("--difficulty", default="medium")
     p.add_argument("--split", default="test_interp")
     p.add_argument("--episodes", type=int, default=4)
+    p.add_argument("--start", type=int, default=0,
+                   help="first evaluation episode (seed 10000 + start, pile 100 + start %% 4)")
     p.add_argument("--controllers", default="random,constant1,constant2,constant3,reference,oracle")
     p.add_argument("--steps", type=int, default=None,
                    help="steps per episode (default: the id's max_episode_steps)")
     p.add_argument("--task-options", default=None,
                    help="JSON object of SurgeConfig fields (the env's task_options), e.g. a variant")
+    p.add_argument("--scene-overrides", default=None,
+                   help="JSON object of scene fields (the env's scene_overrides), e.g. "
+                        "'{\"hopper_capacity\": 120, \"n_particles\": 170}'")
     p.add_argument("--out", default=None)
     p.add_argument("--summary", nargs="+", metavar="FILE",
                    help="print the gates from stored --out files instead of running")
@@ -128,9 +133,12 @@ def main(argv=None):
     if args.task_options:
         task_kwargs["task_options"] = {k: tuple(v) if isinstance(v, list) else v
                                        for k, v in json.loads(args.task_options).items()}
+    if args.scene_overrides:
+        task_kwargs["scene_overrides"] = json.loads(args.scene_overrides)
     makers = controllers(args.controllers.split(","))
-    seeds = evaluation_seeds(0, args.episodes)
-    jobs = [(name, k) for name in makers for k in range(args.episodes)]
+    seeds = dict(zip(range(args.start, args.start + args.episodes),
+                     evaluation_seeds(0, args.episodes, start=args.start)))
+    jobs = [(name, k) for name in makers for k in range(args.start, args.start + args.episodes)]
     t0 = time.perf_counter()
     venv = VibroConveyorVectorEnv(len(jobs), max_episode_steps=None, **ENV_IDS[args.env_id],
                                   difficulty=args.difficulty, plant_split=args.split,
@@ -176,8 +184,10 @@ def main(argv=None):
                          {}, False, True)
             mets.append(metric_fn(ep))
         res = {"env_id": args.env_id, "controller": name, "policy": repr(ctrls[idx[0]]), "difficulty": args.difficulty,
-               "plant_split": args.split, "episodes": len(idx), "steps": args.steps,
+               "plant_split": args.split, "episodes": len(idx), "start": args.start,
+               "steps": args.steps,
                "task_options": task_kwargs.get("task_options"),
+               "scene_overrides": task_kwargs.get("scene_overrides"),
                "mean_return": float(rets.mean()), "std_return": float(rets.std()),
                "returns": [round(float(v), 3) for v in rets],
                **{k: float(np.mean([m[k] for m in mets])) for k in mets[0]}}

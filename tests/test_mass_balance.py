@@ -186,7 +186,7 @@ def test_single_env_mass_balance_holds_at_every_step_with_random_actions(env_id,
         assert info["mass_balance_counts"]["removed"] >= 2
     elif label in FED:
         assert dumped >= 2 and peak["falling"] > 0 and peak["scale"] > 0 and peak["hopper"] > 0
-    elif label in ("surge", "surge-small-dumps"):   # the task dumps (counted in n), onto a scale
+    elif label.startswith("surge"):     # the task dumps (counted in n), onto a scale
         assert n > sc.n_particles - 60 and peak["hopper"] > 0
     else:
         assert "scale_reading" not in info
