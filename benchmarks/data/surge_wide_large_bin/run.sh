@@ -15,7 +15,14 @@ run() {  # tag controllers episodes
   python benchmarks/surge_gates.py --env-id VibroSurge-v1 --episodes $3 --controllers $2 --task-options "$OPT" --scene-overrides "$SCENE" --out $out.tmp > $D/log_$1.txt 2>&1 && mv $out.tmp $out
   echo "done $1 $(date +%T): $(tail -1 $D/log_$1.txt)"
 }
-run gates50_reference_random reference,random 50 &
-run gates50_constants constantx1.8,constantx2.0 50 &
+[ "$1" = more ] || run gates50_reference_random reference,random 50 &
+[ "$1" = more ] || run gates50_constants constantx1.8,constantx2.0 50 &
 wait
 echo "all done $(date +%T)"
+# second part (run.sh more): the oracle (gate 3) and two constants below 1.8 Q_nom.  The
+# reference at easy (gate 2) needs easy's own range: not with $OPT.
+if [ "$1" = more ]; then
+  run gates50_oracle oracle 50 &
+  run gates50_constants_low constantx1.5,constantx1.65 50 &
+  wait
+fi
